@@ -1,0 +1,97 @@
+cmake_minimum_required(VERSION 3.18)
+project(haar VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HAAR_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(HAAR_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(HAAR_USE_PCH "Precompile <torch/torch.h> for the translation units that use it" ON)
+
+# ccache speeds up rebuilds on 2-core machines; the sloppiness settings let it cache PCH users.
+find_program(HAAR_CCACHE ccache)
+if(HAAR_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env
+      CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime ${HAAR_CCACHE})
+endif()
+
+find_package(Torch REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Threads REQUIRED)
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+
+# yaml-cpp 0.7 (Debian 12) exports the plain target name; 0.8 adds the namespaced alias.
+if(TARGET yaml-cpp::yaml-cpp)
+  set(HAAR_YAML_TARGET yaml-cpp::yaml-cpp)
+else()
+  set(HAAR_YAML_TARGET yaml-cpp)
+endif()
+
+set(HAAR_WARNINGS -Wall -Wextra)
+
+# Sources split by whether they need LibTorch: only the torch group pays for the (large) PCH.
+file(GLOB HAAR_ALL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/haar/*/*.cpp)
+set(HAAR_TORCH_SOURCES)
+set(HAAR_PLAIN_SOURCES)
+foreach(src ${HAAR_ALL_SOURCES})
+  file(STRINGS ${src} uses_torch REGEX "#include <(torch|ATen|c10)/")
+  if(uses_torch)
+    list(APPEND HAAR_TORCH_SOURCES ${src})
+  else()
+    list(APPEND HAAR_PLAIN_SOURCES ${src})
+  endif()
+endforeach()
+
+add_library(haar STATIC ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
+target_include_directories(haar PUBLIC ${CMAKE_SOURCE_DIR} ${NANOFLANN_INCLUDE_DIR})
+target_compile_options(haar PRIVATE ${HAAR_WARNINGS})
+target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+target_link_libraries(haar PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen ${HAAR_YAML_TARGET} spdlog::spdlog
+                      HDF5::HDF5 CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG Threads::Threads)
+if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)
+  # Per-source PCH: plain geometry/io files stay fast, torch files skip re-parsing torch.h (~10 s each).
+  target_precompile_headers(haar PRIVATE "$<$<COMPILE_LANGUAGE:CXX>:${CMAKE_SOURCE_DIR}/haar/core/torch_pch.h>")
+  set_source_files_properties(${HAAR_PLAIN_SOURCES} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endif()
+
+# Executables share haar's PCH (same flags by construction: no per-target definitions or options).
+function(haar_reuse_pch target)
+  if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)
+    target_precompile_headers(${target} REUSE_FROM haar)
+  endif()
+endfunction()
+
+file(GLOB HAAR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
+foreach(app_src ${HAAR_APP_SOURCES})
+  get_filename_component(app ${app_src} NAME_WE)
+  add_executable(${app} ${app_src})
+  target_link_libraries(${app} PRIVATE haar)
+  target_compile_options(${app} PRIVATE ${HAAR_WARNINGS})
+  haar_reuse_pch(${app})
+endforeach()
+
+if(HAAR_BUILD_BENCH)
+  file(GLOB HAAR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  foreach(b ${HAAR_BENCH_SOURCES})
+    get_filename_component(name ${b} NAME_WE)
+    add_executable(${name} ${b})
+    target_link_libraries(${name} PRIVATE haar)
+    target_compile_options(${name} PRIVATE ${HAAR_WARNINGS})
+    haar_reuse_pch(${name})
+  endforeach()
+endif()
+
+if(HAAR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

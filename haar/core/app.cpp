@@ -1,0 +1,81 @@
+#include "haar/core/app.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+#include "haar/core/error.h"
+#include "haar/core/logging.h"
+#include "haar/core/runtime.h"
+
+namespace haar {
+namespace {
+
+// LibTorch messages carry a multi-line backtrace; users need the first line.
+std::string first_line(const std::string& s) {
+  const auto nl = s.find('\n');
+  return nl == std::string::npos ? s : s.substr(0, nl);
+}
+
+}  // namespace
+
+void add_common_options(CLI::App& app, CommonOptions& o) {
+  app.option_defaults()->always_capture_default();
+  app.add_option("--device", o.device, "Compute device: auto|cpu|cuda")->capture_default_str();
+  app.add_option("--threads", o.threads, "Intra-op CPU threads (0 = all cores)")->capture_default_str();
+  app.add_option("--seed", o.seed, "Random seed (same seed, same result)")->capture_default_str();
+  app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")->capture_default_str();
+  app.add_option("--log-file", o.log_file, "Also write the log to this file");
+}
+
+void apply_common_options(const CommonOptions& o) {
+  init_logging(o.log_level, o.log_file);
+  const DeviceKind dev = select_device(o.device);
+  const int threads = set_threads(o.threads);
+  seed_everything(o.seed);
+  spdlog::debug("LibTorch {} · device {} · {} thread(s) · seed {}", torch_version(), device_name(dev), threads, o.seed);
+}
+
+int exit_code_for_current_exception(std::string* message) {
+  try {
+    throw;
+  } catch (const ConfigError& e) {
+    *message = e.what();
+    return 2;
+  } catch (const IoError& e) {
+    *message = e.what();
+    return 3;
+  } catch (const ShapeError& e) {
+    *message = e.what();
+    return 4;
+  } catch (const std::exception& e) {
+    *message = first_line(e.what());
+    return 1;
+  } catch (...) {
+    *message = "unknown error";
+    return 1;
+  }
+}
+
+int run_app(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    return body();
+  } catch (...) {
+    std::string msg;
+    const int code = exit_code_for_current_exception(&msg);
+    std::fprintf(stderr, "%s: error: %s\n", app.get_name().c_str(), msg.c_str());
+    return code;
+  }
+}
+
+}  // namespace haar

@@ -1,0 +1,31 @@
+#pragma once
+// What every haar executable shares: the common flags (--device, --threads, --seed, --log-level,
+// --log-file) and one entry point that turns exceptions into a one-line error and an exit code:
+//   0 ok · 1 unexpected error · 2 bad config/flag · 3 unreadable/unwritable file · 4 bad shapes/data.
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+namespace haar {
+
+struct CommonOptions {
+  std::string device = "auto";
+  int threads = 0;  // 0 = all cores
+  std::uint64_t seed = 0;
+  std::string log_level = "info";
+  std::string log_file;
+};
+
+void add_common_options(CLI::App& app, CommonOptions& opts);
+// Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
+void apply_common_options(const CommonOptions& opts);
+
+// Parses argv and runs `body`, mapping haar's exception types to exit codes.
+int run_app(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+// Exit code for the exception currently being handled (used by run_app and tests).
+int exit_code_for_current_exception(std::string* message);
+
+}  // namespace haar

@@ -1,0 +1,29 @@
+#pragma once
+// Exception types of haar. Each layer throws its own type carrying enough context (file, key, line)
+// for an app to print one line that says what is wrong and how to fix it; apps map them to exit codes
+// (haar/core/app.h).
+#include <stdexcept>
+#include <string>
+
+namespace haar {
+
+struct Error : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Invalid configuration or command-line value. Apps exit with code 2.
+struct ConfigError : Error {
+  using Error::Error;
+};
+
+// A file that cannot be opened, read or written, or whose content is malformed. Apps exit with code 3.
+struct IoError : Error {
+  using Error::Error;
+};
+
+// Inconsistent shapes or arguments handed to a library function (a caller's bug or bad data).
+struct ShapeError : Error {
+  using Error::Error;
+};
+
+}  // namespace haar

@@ -1,0 +1,34 @@
+#include "haar/core/logging.h"
+
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <vector>
+
+#include "haar/core/error.h"
+
+namespace haar {
+
+void init_logging(const std::string& level, const std::string& log_file) {
+  const spdlog::level::level_enum lvl = spdlog::level::from_str(level);
+  // from_str maps anything unknown to "off"; only accept that when it was asked for.
+  if (lvl == spdlog::level::off && level != "off")
+    throw ConfigError("--log-level: unknown level '" + level + "' (use trace, debug, info, warn, error or off)");
+  std::vector<spdlog::sink_ptr> sinks;
+  sinks.push_back(std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  if (!log_file.empty()) {
+    try {
+      sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(log_file, false));
+    } catch (const spdlog::spdlog_ex& e) {
+      throw ConfigError("--log-file: cannot open '" + log_file + "': " + e.what());
+    }
+  }
+  auto logger = std::make_shared<spdlog::logger>("haar", sinks.begin(), sinks.end());
+  logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  logger->set_level(lvl);
+  logger->flush_on(spdlog::level::warn);
+  spdlog::set_default_logger(logger);
+}
+
+}  // namespace haar

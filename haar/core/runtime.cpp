@@ -1,0 +1,46 @@
+#include "haar/core/runtime.h"
+
+#include <torch/torch.h>
+
+#include <thread>
+
+#include "haar/core/error.h"
+
+namespace haar {
+
+bool cuda_available() { return torch::cuda::is_available(); }
+
+DeviceKind select_device(const std::string& spec) {
+  if (spec == "cpu") return DeviceKind::Cpu;
+  if (spec == "auto") return cuda_available() ? DeviceKind::Cuda : DeviceKind::Cpu;
+  if (spec == "cuda" || spec.rfind("cuda:", 0) == 0) {
+    if (!cuda_available())
+      throw ConfigError("--device " + spec + ": CUDA is not available in this build/machine (use --device cpu or auto)");
+    return DeviceKind::Cuda;
+  }
+  throw ConfigError("--device: unknown device '" + spec + "' (use auto, cpu or cuda)");
+}
+
+std::string device_name(DeviceKind kind) { return kind == DeviceKind::Cuda ? "cuda" : "cpu"; }
+
+int hardware_threads() {
+  const unsigned n = std::thread::hardware_concurrency();
+  return n == 0 ? 1 : static_cast<int>(n);
+}
+
+int set_threads(int n) {
+  const int threads = n <= 0 ? hardware_threads() : n;
+  torch::set_num_threads(threads);
+  return threads;
+}
+
+void seed_everything(std::uint64_t seed) {
+  torch::manual_seed(seed);
+  if (torch::cuda::is_available()) torch::cuda::manual_seed_all(seed);
+}
+
+std::string torch_version() {
+  return TORCH_VERSION;
+}
+
+}  // namespace haar

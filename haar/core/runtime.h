@@ -1,0 +1,27 @@
+#pragma once
+// Process-wide runtime settings: compute device, intra-op threads, global seed. The header is
+// torch-free so geometry-only tools stay quick to compile; torch code builds a device with
+// torch::Device(device_name(kind)).
+#include <cstdint>
+#include <string>
+
+namespace haar {
+
+enum class DeviceKind { Cpu, Cuda };
+
+// "auto" → CUDA when available, else CPU; "cuda"/"cuda:N" without CUDA → ConfigError naming the fix.
+DeviceKind select_device(const std::string& spec);
+std::string device_name(DeviceKind kind);
+bool cuda_available();
+
+// n <= 0 means all hardware threads. LibTorch defaults to half the cores (1 on a 2-core machine).
+int set_threads(int n);
+int hardware_threads();
+
+// Seeds LibTorch's CPU and CUDA generators. Library code should still derive explicit generators
+// (haar/core/rng.h) so results do not depend on call order.
+void seed_everything(std::uint64_t seed);
+
+std::string torch_version();
+
+}  // namespace haar

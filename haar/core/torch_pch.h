@@ -1,0 +1,3 @@
+#pragma once
+// Precompiled for every haar translation unit that includes LibTorch (see CMakeLists.txt).
+#include <torch/torch.h>

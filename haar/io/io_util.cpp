@@ -1,0 +1,58 @@
+#include "haar/io/io_util.h"
+
+#include <cmath>
+#include <fstream>
+#include <new>
+#include <system_error>
+
+#include "haar/core/error.h"
+
+namespace fs = std::filesystem;
+
+namespace haar::io {
+
+void fail(const fs::path& path, const std::string& what) { throw IoError(path.string() + ": " + what); }
+
+std::string load_file(const fs::path& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) fail(path, "cannot open: file does not exist");
+  if (ec) fail(path, "cannot open: " + ec.message());
+  if (!fs::is_regular_file(st)) fail(path, "cannot read: not a regular file");
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) fail(path, "cannot read size: " + ec.message());
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot open for reading (check permissions)");
+  std::string bytes;
+  try {
+    bytes.resize(static_cast<std::size_t>(size));
+  } catch (const std::bad_alloc&) {
+    fail(path, "file of " + std::to_string(size) + " bytes does not fit in memory");
+  }
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (static_cast<std::uintmax_t>(in.gcount()) != size)
+    fail(path, "read error after " + std::to_string(in.gcount()) + " of " + std::to_string(size) + " bytes");
+  return bytes;
+}
+
+std::size_t first_non_finite(const float* xyz, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(xyz[3 * i]) || !std::isfinite(xyz[3 * i + 1]) || !std::isfinite(xyz[3 * i + 2])) return i;
+  return n;
+}
+
+void validate_for_write(const fs::path& path, const Strands& strands) {
+  const float* pts = strands.raw_points().data();
+  for (std::size_t s = 0; s < strands.num_strands(); ++s) {
+    const std::size_t n = strands.strand_size(s);
+    if (n < 2)
+      fail(path, "cannot write strand " + std::to_string(s) + " of " + std::to_string(n) +
+                     " point(s): every strand needs at least 2 (readers drop shorter ones)");
+    const std::size_t bad = first_non_finite(pts + 3 * strands.strand_begin(s), n);
+    if (bad != n)
+      fail(path, "cannot write strand " + std::to_string(s) + ": point " + std::to_string(bad) +
+                     " has a NaN or Inf coordinate");
+  }
+}
+
+}  // namespace haar::io

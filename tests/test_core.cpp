@@ -1,0 +1,237 @@
+// Core: configs, atomic files, progress, RNG derivation, HDF5 helpers, safetensors, exit codes.
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "haar/core/app.h"
+#include "haar/core/atomic_file.h"
+#include "haar/core/config.h"
+#include "haar/core/hdf5_file.h"
+#include "haar/core/progress.h"
+#include "haar/core/rng.h"
+#include "haar/core/runtime.h"
+#include "haar/core/safetensors.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using namespace haar;
+
+TEST_CASE("config reads typed values and records the resolved config", "[core][config]") {
+  auto cfg = ConfigReader::from_string("size: 512\nname: front\nscale: 0.5\nflag: true\nlist: [1, 2, 3]\n", "t.yaml");
+  CHECK(cfg.get<int>("size") == 512);
+  CHECK(cfg.get<std::string>("name") == "front");
+  CHECK(cfg.get<double>("scale") == Approx(0.5));
+  CHECK(cfg.get<bool>("flag"));
+  CHECK(cfg.get<std::vector<int>>("list") == std::vector<int>{1, 2, 3});
+  CHECK(cfg.get<int>("absent", 7) == 7);
+  cfg.finish();
+  const std::string resolved = cfg.resolved_yaml();
+  CHECK(resolved.find("absent: 7") != std::string::npos);
+  CHECK(resolved.find("size: 512") != std::string::npos);
+}
+
+TEST_CASE("config: unknown key gives file, line and a suggestion", "[core][config]") {
+  auto cfg = ConfigReader::from_string("render:\n  view: front\n  sise: 10\n", "configs/r.yaml");
+  auto r = cfg.section("render");
+  r.get<std::string>("view", "front");
+  r.get<int>("size", 1024);
+  try {
+    r.finish();
+    FAIL("expected ConfigError");
+  } catch (const ConfigError& e) {
+    CHECK(std::string(e.what()) == "configs/r.yaml:3: render.sise: unknown key; did you mean 'size'?");
+  }
+}
+
+TEST_CASE("config: missing, mistyped and out-of-range values", "[core][config]") {
+  auto cfg = ConfigReader::from_string("a: 12abc\nb: 1.5\nc: 2000\nd: sideways\n", "x.yaml");
+  CHECK_THROWS_WITH(cfg.get<int>("a"), "x.yaml:1: a: expected an integer, got '12abc'");
+  CHECK_THROWS_WITH(cfg.get<int>("b"), "x.yaml:2: b: expected an integer, got '1.5'");
+  CHECK_THROWS_WITH(cfg.get_in_range<int>("c", 10, 1, 1024), "x.yaml:3: c: value 2000 is out of range [1, 1024]");
+  CHECK_THROWS_WITH(cfg.get_choice("d", "front", {"front", "side"}),
+                    Catch::Contains("'sideways' is not one of {front, side}; did you mean 'side'?"));
+  CHECK_THROWS_WITH(cfg.get<int>("required"), Catch::Contains("required: missing required key"));
+}
+
+TEST_CASE("config: YAML syntax errors and non-mapping roots are ConfigErrors", "[core][config]") {
+  CHECK_THROWS_AS(ConfigReader::from_string("a: [1, 2\n", "bad.yaml"), ConfigError);
+  CHECK_THROWS_WITH(ConfigReader::from_string("- 1\n- 2\n", "list.yaml"), Catch::Contains("list.yaml:1"));
+  CHECK_THROWS_WITH(ConfigReader::from_file("/nonexistent/c.yaml"), Catch::Contains("cannot open config file"));
+}
+
+TEST_CASE("closest_match ignores far-away words", "[core][config]") {
+  CHECK(edit_distance("kitten", "sitting") == 3);
+  CHECK(closest_match("resolutoin", {"resolution", "view"}) == "resolution");
+  CHECK(closest_match("zzzz", {"resolution", "view"}).empty());
+}
+
+TEST_CASE("atomic file leaves nothing behind on failure", "[core][io]") {
+  const fs::path dir = test_dir("atomic");
+  const fs::path target = dir / "out.txt";
+  write_file_atomic(target, [](std::ostream& o) { o << "hello"; });
+  CHECK(read_text(target) == "hello");
+  CHECK_THROWS(write_file_atomic(target, [](std::ostream& o) {
+    o << "partial";
+    throw std::runtime_error("boom");
+  }));
+  CHECK(read_text(target) == "hello");  // old content intact
+  std::size_t files = 0;
+  for (auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  CHECK(files == 1);  // no temporary left over
+  CHECK_THROWS_AS(write_file_atomic("/proc/haar-nope/x", [](std::ostream& o) { o << 1; }), IoError);
+}
+
+TEST_CASE("derived seeds are stable and independent", "[core][rng]") {
+  CHECK(derive_seed(1, "jitter", 0) == derive_seed(1, "jitter", 0));
+  std::set<std::uint64_t> seen;
+  for (std::uint64_t i = 0; i < 1000; ++i) seen.insert(derive_seed(7, "x", i));
+  seen.insert(derive_seed(7, "y", 0));
+  seen.insert(derive_seed(8, "x", 0));
+  CHECK(seen.size() == 1002);
+  auto a = make_rng(3, "p", 5), b = make_rng(3, "p", 5);
+  CHECK(a() == b());
+}
+
+TEST_CASE("progress line shows rate and ETA", "[core][progress]") {
+  Progress p("encode", 100);
+  p.set(25);
+  const std::string line = p.render_line(5.0);
+  CHECK_THAT(line, Catch::Contains("25%") && Catch::Contains("25/100") && Catch::Contains("5 it/s") &&
+                       Catch::Contains("ETA 15.0s"));
+  CHECK(Progress::format_duration(3725) == "1h02m");
+  CHECK(Progress::format_duration(187) == "3m07s");
+  p.done();
+}
+
+TEST_CASE("HDF5: typed datasets, shape checks, fp16 storage, row reads, attributes", "[core][hdf5]") {
+  const fs::path path = test_dir("hdf5") / "d.h5";
+  std::vector<float> pts(4 * 5 * 3);
+  for (std::size_t i = 0; i < pts.size(); ++i) pts[i] = 0.001f * static_cast<float>(i) - 0.02f;
+  std::vector<std::int32_t> ids = {4, -1, 7, 9};
+  {
+    H5File f(path, H5File::Mode::Create);
+    f.write("strands/points", pts, {4, 5, 3});
+    H5WriteOptions half;
+    half.store_f16 = true;
+    half.compression = 4;
+    f.write("strands/points_f16", pts, {4, 5, 3}, half);
+    f.write("ids", ids, {4});
+    f.set_attr("/", "format", std::string("haar-dataset"));
+    f.set_attr("/", "version", std::int64_t{3});
+    f.set_attr("strands/points", "scale", 0.25);
+    CHECK_FALSE(fs::exists(path));  // not visible before commit
+    f.commit();
+  }
+  H5File f(path, H5File::Mode::Read);
+  CHECK(f.read<float>("strands/points", {-1, 5, 3}) == pts);
+  CHECK(f.stored_dtype("strands/points_f16") == DType::F16);
+  const auto half = f.read<float>("strands/points_f16");
+  for (std::size_t i = 0; i < pts.size(); ++i) CHECK(half[i] == Approx(pts[i]).margin(2e-5));
+  Shape s;
+  const auto rows = f.read_rows<float>("strands/points", 1, 2, &s);
+  CHECK(s == Shape{2, 5, 3});
+  CHECK(rows[0] == pts[15]);
+  CHECK(f.read<std::int32_t>("ids") == ids);
+  CHECK(f.attr_string("/", "format") == "haar-dataset");
+  CHECK(f.attr_int("/", "version") == 3);
+  CHECK(f.attr_double("strands/points", "scale") == 0.25);
+  CHECK_THROWS_WITH(f.read<float>("strands/points", {4, 100, 3}),
+                    Catch::Contains("has shape [4, 5, 3], expected [4, 100, 3]"));
+  CHECK_THROWS_WITH(f.read<float>("ids"), Catch::Contains("holds I32, cannot read it as F32"));
+  CHECK_THROWS_WITH(f.read<float>("nope/x"), Catch::Contains("missing dataset 'nope/x'"));
+  CHECK_THROWS_AS(f.read_rows<float>("strands/points", 3, 2), IoError);
+  CHECK_THROWS_AS(f.attr_int("/", "missing"), IoError);
+}
+
+TEST_CASE("HDF5: an abandoned Create leaves no file; garbage is rejected", "[core][hdf5]") {
+  const fs::path dir = test_dir("hdf5_fail");
+  { H5File f(dir / "never.h5", H5File::Mode::Create); }
+  CHECK(fs::is_empty(dir));
+  write_text(dir / "junk.h5", "this is not hdf5");
+  CHECK_THROWS_WITH(H5File(dir / "junk.h5", H5File::Mode::Read), Catch::Contains("not an HDF5 file"));
+  CHECK_THROWS_WITH(H5File(dir / "missing.h5", H5File::Mode::Read), Catch::Contains("no such file"));
+}
+
+TEST_CASE("safetensors round-trip with metadata and every common dtype", "[core][safetensors]") {
+  const fs::path path = test_dir("st") / "w.safetensors";
+  TensorMap t;
+  t["a.weight"] = torch::randn({3, 4});
+  t["b.half"] = torch::randn({5}).to(torch::kFloat16);
+  t["c.bf16"] = torch::randn({2, 2}).to(torch::kBFloat16);
+  t["d.long"] = torch::arange(6, torch::kInt64).reshape({2, 3});
+  t["e.scalar"] = torch::tensor(3.5);
+  t["f.empty"] = torch::zeros({0, 4});
+  t["g.view"] = torch::randn({4, 4}).t();  // non-contiguous input
+  write_safetensors(path, t, {{"format", "pt"}, {"haar.scale", "0.5"}});
+  Metadata meta;
+  const TensorMap r = read_safetensors(path, &meta);
+  REQUIRE(r.size() == t.size());
+  for (const auto& [k, v] : t) {
+    INFO(k);
+    CHECK(r.at(k).scalar_type() == v.scalar_type());
+    CHECK(r.at(k).sizes() == v.sizes());
+    CHECK(torch::equal(r.at(k), v.contiguous()));
+  }
+  CHECK(meta.at("haar.scale") == "0.5");
+  // Header length is a multiple of 8 so the data section is aligned (as the reference writer does).
+  std::ifstream in(path, std::ios::binary);
+  std::uint64_t n = 0;
+  in.read(reinterpret_cast<char*>(&n), 8);
+  CHECK(n % 8 == 0);
+}
+
+TEST_CASE("safetensors rejects truncated and malformed files", "[core][safetensors]") {
+  const fs::path dir = test_dir("st_bad");
+  const fs::path good = dir / "good.safetensors";
+  write_safetensors(good, {{"w", torch::randn({16, 16})}});
+  const std::string bytes = read_text(good);
+  for (std::size_t cut : {std::size_t{0}, std::size_t{4}, std::size_t{9}, bytes.size() / 2, bytes.size() - 1}) {
+    write_text(dir / "cut.safetensors", bytes.substr(0, cut));
+    CHECK_THROWS_AS(read_safetensors(dir / "cut.safetensors"), IoError);
+  }
+  auto with_header = [&](const std::string& json) {
+    std::string h = json;
+    std::string out(8, '\0');
+    for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((h.size() >> (8 * i)) & 0xff);
+    write_text(dir / "h.safetensors", out + h + std::string(64, '\0'));
+    return dir / "h.safetensors";
+  };
+  CHECK_THROWS_WITH(read_safetensors(with_header("{not json")), Catch::Contains("malformed JSON header"));
+  CHECK_THROWS_WITH(read_safetensors(with_header(R"({"w":{"dtype":"F32","shape":[4],"data_offsets":[0,8]}})")),
+                    Catch::Contains("the shape needs 16"));
+  CHECK_THROWS_WITH(read_safetensors(with_header(R"({"w":{"dtype":"F32","shape":[4],"data_offsets":[0,1000]}})")),
+                    Catch::Contains("outside the data section"));
+  CHECK_THROWS_WITH(read_safetensors(with_header(R"({"w":{"dtype":"Q7","shape":[1],"data_offsets":[0,1]}})")),
+                    Catch::Contains("unknown dtype 'Q7'"));
+  CHECK_THROWS_WITH(read_safetensors(with_header(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},
+                                                   "b":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})")),
+                    Catch::Contains("overlap"));
+  CHECK_THROWS_AS(read_safetensors(dir / "missing.safetensors"), IoError);
+}
+
+TEST_CASE("exception types map to documented exit codes", "[core][app]") {
+  auto code_of = [](auto&& thrower) {
+    try {
+      thrower();
+    } catch (...) {
+      std::string msg;
+      return exit_code_for_current_exception(&msg);
+    }
+    return 0;
+  };
+  CHECK(code_of([] { throw ConfigError("c"); }) == 2);
+  CHECK(code_of([] { throw IoError("i"); }) == 3);
+  CHECK(code_of([] { throw ShapeError("s"); }) == 4);
+  CHECK(code_of([] { throw std::runtime_error("r"); }) == 1);
+}
+
+TEST_CASE("device selection", "[core][runtime]") {
+  CHECK(select_device("cpu") == DeviceKind::Cpu);
+  CHECK(select_device("auto") == (cuda_available() ? DeviceKind::Cuda : DeviceKind::Cpu));
+  CHECK_THROWS_WITH(select_device("gpu"), Catch::Contains("unknown device 'gpu'"));
+  if (!cuda_available()) CHECK_THROWS_AS(select_device("cuda"), ConfigError);
+  CHECK(set_threads(0) == hardware_threads());
+}
