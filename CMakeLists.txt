@@ -55,7 +55,8 @@ endforeach()
 add_library(haar STATIC ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
 target_include_directories(haar PUBLIC ${CMAKE_SOURCE_DIR} ${NANOFLANN_INCLUDE_DIR})
 target_compile_options(haar PRIVATE ${HAAR_WARNINGS})
-target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
+                                        HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 target_link_libraries(haar PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen ${HAAR_YAML_TARGET} spdlog::spdlog
                       HDF5::HDF5 CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG Threads::Threads)
 if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)

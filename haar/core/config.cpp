@@ -48,9 +48,15 @@ std::string closest_match(const std::string& word, const std::vector<std::string
     const std::size_t d = edit_distance(word, c);
     if (d < best_d) best_d = d, best = c;
   }
-  // A suggestion further than a third of the word away is noise, not a typo.
+  // A suggestion further than a third of the word away is noise, not a typo...
   const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
-  return best_d <= limit ? best : std::string();
+  if (best_d <= limit) return best;
+  // ...unless one word extends the other ("sideways" for "side"), a common slip in enum values.
+  for (const auto& c : candidates) {
+    const std::size_t n = std::min(c.size(), word.size());
+    if (n >= 3 && c.compare(0, n, word, 0, n) == 0) return c;
+  }
+  return std::string();
 }
 
 ConfigReader::ConfigReader(YAML::Node node, std::shared_ptr<State> state, std::string prefix, YAML::Node resolved)

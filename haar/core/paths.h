@@ -1,11 +1,12 @@
 #pragma once
-// Where haar finds its shipped data (default head, configs' defaults): $HAAR_DATA_DIR when set, else
-// the source tree's data/ recorded at build time.
+// Where haar finds what it ships: data (default head, default model) in $HAAR_DATA_DIR when set, else the
+// source tree's data/; the default configs in $HAAR_CONFIG_DIR when set, else the source tree's configs/.
 #include <filesystem>
 
 namespace haar {
 
 std::filesystem::path data_dir();
+std::filesystem::path config_dir();
 std::filesystem::path default_head_path();
 
 }  // namespace haar

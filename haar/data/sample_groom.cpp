@@ -14,6 +14,9 @@
 namespace haar {
 namespace {
 
+constexpr float kHugDistance = 0.008f;  // within this of the clearance shell a strand lies along the head (m)
+constexpr float kFriction = 0.35f;      // share of the downhill pull not held back by the scalp
+
 struct Root {
   Eigen::Vector3f p, n;
   Eigen::Vector2f uv;
@@ -61,7 +64,7 @@ Strands sample_groom(const Head& head, const HeadSdf& sdf, const SampleGroomOpti
     Rng r = make_rng(o.seed, "sample_groom/strand", static_cast<std::uint64_t>(s));
     const Root& root = roots[static_cast<std::size_t>(s)];
     // u ≈ −1 is the front hairline: those roots form the fringe and stop above the eyes.
-    const bool fringe = root.uv.x() < -0.6f;
+    const bool fringe = root.uv.x() < -0.8f;
     float length = o.length * (1.f + o.length_jitter * N(r));
     if (fringe) length = std::min(length, o.bangs_length * (1.f + 0.2f * N(r)));
     length = std::max(length, 0.01f);
@@ -72,8 +75,13 @@ Strands sample_groom(const Head& head, const HeadSdf& sdf, const SampleGroomOpti
     Eigen::Vector3f across = Eigen::Vector3f(root.p.x(), 0, 0).normalized();
     if (!std::isfinite(across.x())) across = Eigen::Vector3f(side, 0, 0);
     if (std::abs(root.uv.y() - o.parting_v) < 0.5f) across = Eigen::Vector3f(side, 0, 0);
-    Eigen::Vector3f comb = (across * 0.8f + Eigen::Vector3f(0, -1, 0) + Eigen::Vector3f(0, 0, fringe ? 0.6f : -0.3f));
-    Eigen::Vector3f dir = (0.6f * root.n + 0.4f * (comb - comb.dot(root.n) * root.n).normalized()).normalized();
+    // Fringe strands fall forward; the rest are combed back and to the side so they clear the face.
+    // Near the hairline "back" points into the skull, so the front is swept sideways and up over it.
+    const float front = std::clamp((-0.1f - root.uv.x()) / 0.5f, 0.f, 1.f);
+    const Eigen::Vector3f comb = fringe ? Eigen::Vector3f(0.3f * across.x(), -0.6f, 1.f)
+                                        : Eigen::Vector3f(across.x() * (1.f + front), 0.6f * front - 0.4f, -0.9f);
+    const Eigen::Vector3f tangent = (comb - comb.dot(root.n) * root.n).normalized();
+    Eigen::Vector3f dir = (0.25f * root.n + tangent).normalized();
     const float phase = 6.2831853f * std::uniform_real_distribution<float>(0, 1)(r);
     const Eigen::Vector3f wobble(0.05f * N(r), 0.f, 0.05f * N(r));
 
@@ -81,17 +89,27 @@ Strands sample_groom(const Head& head, const HeadSdf& sdf, const SampleGroomOpti
     Eigen::Vector3f p = root.p, base = root.p;
     for (int k = 0; k < o.points; ++k) {
       if (k > 0) {
-        // Gravity pulls the direction down more strongly the further from the root (stiff near the scalp).
+        // Gravity bends the strand over centimetres of arc, more strongly further from the (stiff) root;
+        // the rate is per metre so the drape does not depend on the point count. Where the strand lies
+        // on the head only the downhill part of gravity acts, and friction holds back most of it, so
+        // hair combed over the crown stays there instead of sliding down the face.
         const float t = static_cast<float>(k) / static_cast<float>(o.points - 1);
-        dir = (dir + (0.15f + 0.5f * t) * (Eigen::Vector3f(0, -1, 0) + wobble)).normalized();
+        const float d0 = sdf(base);
+        const Eigen::Vector3f g0 = d0 < o.clearance + kHugDistance ? Eigen::Vector3f(sdf.gradient(base).normalized())
+                                                                   : Eigen::Vector3f::Zero();
+        Eigen::Vector3f pull = Eigen::Vector3f(0, -1, 0) + wobble;
+        if (g0.allFinite() && !g0.isZero()) pull = kFriction * (pull - pull.dot(g0) * g0);
+        dir = (dir + step * (12.f + 40.f * t) * pull).normalized();
         base += dir * step;
-        // Collision: push the point out to the clearance along the SDF gradient and slide the direction.
+        // Collision: push the point out to the clearance along the SDF gradient; near the scalp the
+        // strand lies along it, losing most of its motion away from or into the surface.
         const float d = sdf(base);
-        if (d < o.clearance) {
+        if (d < o.clearance + kHugDistance) {
           const Eigen::Vector3f g = sdf.gradient(base).normalized();
           if (g.allFinite()) {
-            base += (o.clearance - d) * g;
-            dir = (dir - std::min(0.f, dir.dot(g)) * g).normalized();
+            if (d < o.clearance) base += (o.clearance - d) * g;
+            const float along = dir.dot(g);
+            dir = (dir - (along < 0.f || d < o.clearance ? along : 0.5f * along) * g).normalized();
           }
         }
         // Waves perpendicular to the growth direction, ramped in over the first centimetres.

@@ -10,12 +10,15 @@ namespace {
 
 // Marks cells no hair reached: no depth lies behind it.
 constexpr float kEmpty = std::numeric_limits<float>::infinity();
+// Points per cell (3x3 mean) at which hair counts as an opaque layer.
+constexpr float kDensePoints = 6.f;
 
 }  // namespace
 
 LayerMap::LayerMap(int cols, int rows, float x0, float y0, float cell)
     : cols_(std::max(1, cols)), rows_(std::max(1, rows)), x0_(x0), y0_(y0), inv_cell_(1.f / cell),
-      front_(static_cast<std::size_t>(cols_) * rows_, kEmpty) {}
+      front_(static_cast<std::size_t>(cols_) * rows_, kEmpty),
+      count_(front_.size(), 0.f) {}
 
 namespace {
 
@@ -25,7 +28,7 @@ std::vector<float> filter3x3(const std::vector<float>& in, int cols, int rows, C
   std::vector<float> out(in.size());
   for (int j = 0; j < rows; ++j)
     for (int i = 0; i < cols; ++i) {
-      float acc[9];
+      float acc[9] = {};
       int n = 0;
       for (int dj = std::max(0, j - 1); dj <= std::min(rows - 1, j + 1); ++dj)
         for (int di = std::max(0, i - 1); di <= std::min(cols - 1, i + 1); ++di)
@@ -59,8 +62,12 @@ void LayerMap::finish() {
   // hair's coverage. A second grows the layer depth one cell past it, so the softened coverage edge
   // below always has a depth to pair with, and a 3x3 mean removes the steps of nearest-cell splatting.
   const std::vector<float> grown = filter3x3(front_, cols_, rows_, min_of);
+  // A lone stray strand is not a layer: coverage saturates only where several points share a cell's
+  // neighbourhood, so flyaways do not cast hard stripes of shadow.
+  const std::vector<float> density = filter3x3(count_, cols_, rows_, mean_of);
   std::vector<float> covered(grown.size());
-  for (std::size_t k = 0; k < grown.size(); ++k) covered[k] = grown[k] < kEmpty ? 1.f : 0.f;
+  for (std::size_t k = 0; k < grown.size(); ++k)
+    covered[k] = grown[k] < kEmpty ? std::min(1.f, density[k] / kDensePoints) : 0.f;
   // Coverage blurred twice (a 5x5 tent) turns the cell-aligned border of the footprint into a ramp,
   // so a shadow cast by the hair outline has no staircase.
   coverage_ = filter3x3(filter3x3(covered, cols_, rows_, mean_of), cols_, rows_, mean_of);

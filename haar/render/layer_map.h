@@ -14,8 +14,9 @@ class LayerMap {
   void add(float x, float y, float depth) {
     const int i = static_cast<int>((x - x0_) * inv_cell_), j = static_cast<int>((y - y0_) * inv_cell_);
     if (i < 0 || j < 0 || i >= cols_ || j >= rows_) return;
-    float& d = front_[static_cast<std::size_t>(j) * cols_ + i];
-    if (depth < d) d = depth;
+    const std::size_t k = static_cast<std::size_t>(j) * cols_ + i;
+    if (depth < front_[k]) front_[k] = depth;
+    count_[k] += 1.f;
   }
 
   // Closes gaps between splatted points and softens the outline of the hair; call once after the last add().
@@ -28,6 +29,7 @@ class LayerMap {
   int cols_, rows_;
   float x0_, y0_, inv_cell_;
   std::vector<float> front_;     // depth of the outermost layer, +inf where no hair lies
+  std::vector<float> count_;     // points splatted per cell
   std::vector<float> coverage_;  // how much of a cell's neighbourhood the hair covers, in [0, 1]
 };
 
