@@ -1,5 +1,5 @@
 // Times the preview renderer on a dense synthetic hairstyle: 100k strands x 100 points at 1024x1024,
-// over a stand-in head. Usage: bench_render [out.png [view]]
+// over a stand-in head. `bench_render --help` for options.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "haar/core/app.h"
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
 #include "haar/geometry/strands.h"
@@ -75,27 +76,37 @@ haar::Strands synthetic_hair(std::size_t count, std::size_t points, std::uint64_
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    const haar::Strands hair = synthetic_hair(100000, 100, 7);
+  CLI::App app{"bench_render: time the preview renderer on a dense hairstyle (default 100k strands x 100 points, 1024x1024)"};
+  haar::CommonOptions common;
+  haar::add_common_options(app, common);
+  std::size_t strands = 100000;
+  int size = 1024, runs = 5;
+  std::string view = "front", out;
+  app.add_option("--strands", strands, "Strands (100 points each)")->capture_default_str()->check(CLI::Range(1, 1000000));
+  app.add_option("--size", size, "Image width and height")->capture_default_str()->check(CLI::Range(16, 8192));
+  app.add_option("--runs", runs, "Timed runs (the median is reported)")->capture_default_str()->check(CLI::Range(1, 100));
+  app.add_option("--view", view, "View")->capture_default_str();
+  app.add_option("-o,--output", out, "Write the last image to this PNG");
+  return haar::run_app(app, argc, argv, [&] {
+    haar::apply_common_options(common);
+    const haar::Strands hair = synthetic_hair(strands, 100, 7);
     const haar::TriMesh head = haar::uv_sphere(kHeadCentre, kHeadRadius, 48, 96);
     haar::RenderOptions opt;
-    if (argc > 2) opt.view = haar::view_from_string(argv[2]);
+    opt.view = haar::view_from_string(view);
+    opt.width = opt.height = size;
     std::vector<double> seconds;
     haar::Image image;
-    for (int run = 0; run < 5; ++run) {
+    for (int run = 0; run < runs; ++run) {
       const auto t0 = std::chrono::steady_clock::now();
       image = haar::render_hair(hair, &head, opt);
       seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     std::sort(seconds.begin(), seconds.end());
     const double median = seconds[seconds.size() / 2];
-    std::printf("render 100000 strands x 100 points at %dx%d: median %.3f s over %zu runs (min %.3f s)\n",
-                opt.width, opt.height, median, seconds.size(), seconds.front());
-    std::printf("{\"bench\":\"render_100k_1024\",\"seconds\":%.4f}\n", median);
-    if (argc > 1) haar::write_png(argv[1], image);
+    std::printf("render %zu strands x 100 points at %dx%d: median %.3f s over %zu runs (min %.3f s)\n", strands,
+                size, size, median, seconds.size(), seconds.front());
+    std::printf("{\"bench\":\"render\",\"strands\":%zu,\"size\":%d,\"seconds\":%.4f}\n", strands, size, median);
+    if (!out.empty()) haar::write_png(out, image);
     return 0;
-  } catch (const haar::Error& e) {
-    std::fprintf(stderr, "bench_render: %s\n", e.what());
-    return 1;
-  }
+  });
 }

@@ -1,0 +1,41 @@
+#pragma once
+// Procedural hairstyle synthesis: attributes drawn from a configured distribution, then grown on a head
+// by a chain of small grooming operators (guides -> interpolate -> clump -> curl -> frizz -> trim ->
+// shrinkwrap), each in its own haar/data/synth_*.{h,cpp}. Deterministic: hairstyle `index` of `seed`
+// is the same bytes whatever else ran before it.
+#include <cstdint>
+#include <memory>
+
+#include "haar/data/attributes.h"
+#include "haar/geometry/strands.h"
+
+namespace haar {
+
+class ConfigReader;
+struct Head;
+
+struct SynthConfig;  // defined in haar/data/synth_config.h: strand counts, attribute weights, operator parameters
+
+// Reads (and finishes) the `synth:` section of configs/data/synth.yaml.
+SynthConfig read_synth_config(ConfigReader section);
+
+class Synthesizer {
+ public:
+  Synthesizer(const Head& head, const SynthConfig& config);
+  ~Synthesizer();
+  Synthesizer(const Synthesizer&) = delete;
+  Synthesizer& operator=(const Synthesizer&) = delete;
+
+  // Draws the attributes of hairstyle `index` (every sensible combination has non-zero probability).
+  HairAttributes draw_attributes(std::uint64_t seed, std::uint64_t index) const;
+
+  // Grows hairstyle `index` with the given attributes: strands root first, config.points points each,
+  // rooted on the scalp. Thread-safe (const, no shared mutable state).
+  Strands grow(const HairAttributes& attributes, std::uint64_t seed, std::uint64_t index) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace haar
