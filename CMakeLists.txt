@@ -41,6 +41,15 @@ set(HAAR_WARNINGS -Wall -Wextra)
 
 # Sources split by whether they need LibTorch: only the torch group pays for the (large) PCH.
 file(GLOB HAAR_ALL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/haar/*/*.cpp)
+# Developers' escape hatch: leave out sources (library, apps, benches, tests) whose path matches, e.g.
+# -DHAAR_EXCLUDE_REGEX='synth' while that work is in progress in the same tree. Empty for real builds.
+set(HAAR_EXCLUDE_REGEX "" CACHE STRING "Regex of source paths to leave out of the build (development only)")
+macro(haar_exclude list_var)
+  if(HAAR_EXCLUDE_REGEX)
+    list(FILTER ${list_var} EXCLUDE REGEX "${HAAR_EXCLUDE_REGEX}")
+  endif()
+endmacro()
+haar_exclude(HAAR_ALL_SOURCES)
 set(HAAR_TORCH_SOURCES)
 set(HAAR_PLAIN_SOURCES)
 foreach(src ${HAAR_ALL_SOURCES})
@@ -73,6 +82,7 @@ function(haar_reuse_pch target)
 endfunction()
 
 file(GLOB HAAR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cpp)
+haar_exclude(HAAR_APP_SOURCES)
 foreach(app_src ${HAAR_APP_SOURCES})
   get_filename_component(app ${app_src} NAME_WE)
   add_executable(${app} ${app_src})
@@ -83,6 +93,7 @@ endforeach()
 
 if(HAAR_BUILD_BENCH)
   file(GLOB HAAR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  haar_exclude(HAAR_BENCH_SOURCES)
   foreach(b ${HAAR_BENCH_SOURCES})
     get_filename_component(name ${b} NAME_WE)
     add_executable(${name} ${b})

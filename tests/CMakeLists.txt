@@ -2,6 +2,7 @@ find_package(Catch2 2 REQUIRED)
 include(Catch)
 
 file(GLOB HAAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+haar_exclude(HAAR_TEST_SOURCES)
 add_executable(haar_tests ${HAAR_TEST_SOURCES})
 target_link_libraries(haar_tests PRIVATE haar Catch2::Catch2WithMain)
 target_compile_options(haar_tests PRIVATE ${HAAR_WARNINGS})
