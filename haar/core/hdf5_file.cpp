@@ -2,6 +2,8 @@
 
 #include <hdf5.h>
 
+#include <type_traits>
+
 #include <algorithm>
 #include <atomic>
 #include <unistd.h>
@@ -287,6 +289,8 @@ std::vector<T> H5File::read_rows(const std::string& name, std::int64_t begin, st
   return out;
 }
 
+static_assert(std::is_same<hid_t, std::int64_t>::value, "haar assumes HDF5 >= 1.10 (64-bit hid_t)");
+
 namespace {
 
 hid_t open_object(hid_t file, const std::string& obj) { return H5Oopen(file, obj.c_str(), H5P_DEFAULT); }
@@ -299,35 +303,29 @@ bool H5File::has_attr(const std::string& obj, const std::string& key) const {
   return o >= 0 && H5Aexists(o, key.c_str()) > 0;
 }
 
-void H5File::set_attr(const std::string& obj, const std::string& key, const std::string& value) {
+void H5File::write_scalar_attr(const std::string& obj, const std::string& key, std::int64_t type, const void* value) {
   Id o(open_object(id_, obj), H5Oclose);
   if (o < 0) fail("no object '" + obj + "' for attribute '" + key + "'");
   if (H5Aexists(o, key.c_str()) > 0) H5Adelete(o, key.c_str());
+  Id space(H5Screate(H5S_SCALAR), H5Sclose);
+  Id a(H5Acreate2(o, key.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+  if (a < 0 || H5Awrite(a, type, value) < 0) fail("cannot write attribute '" + key + "'");
+}
+
+void H5File::set_attr(const std::string& obj, const std::string& key, const std::string& value) {
   Id t(H5Tcopy(H5T_C_S1), H5Tclose);
   H5Tset_size(t, std::max<std::size_t>(1, value.size()));
   H5Tset_cset(t, H5T_CSET_UTF8);
-  Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  Id a(H5Acreate2(o, key.c_str(), t, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
   const std::string padded = value.empty() ? std::string(1, '\0') : value;
-  if (a < 0 || H5Awrite(a, t, padded.data()) < 0) fail("cannot write attribute '" + key + "'");
+  write_scalar_attr(obj, key, t, padded.data());
 }
 
 void H5File::set_attr(const std::string& obj, const std::string& key, std::int64_t value) {
-  Id o(open_object(id_, obj), H5Oclose);
-  if (o < 0) fail("no object '" + obj + "' for attribute '" + key + "'");
-  if (H5Aexists(o, key.c_str()) > 0) H5Adelete(o, key.c_str());
-  Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  Id a(H5Acreate2(o, key.c_str(), H5T_NATIVE_INT64, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  if (a < 0 || H5Awrite(a, H5T_NATIVE_INT64, &value) < 0) fail("cannot write attribute '" + key + "'");
+  write_scalar_attr(obj, key, H5T_NATIVE_INT64, &value);
 }
 
 void H5File::set_attr(const std::string& obj, const std::string& key, double value) {
-  Id o(open_object(id_, obj), H5Oclose);
-  if (o < 0) fail("no object '" + obj + "' for attribute '" + key + "'");
-  if (H5Aexists(o, key.c_str()) > 0) H5Adelete(o, key.c_str());
-  Id space(H5Screate(H5S_SCALAR), H5Sclose);
-  Id a(H5Acreate2(o, key.c_str(), H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
-  if (a < 0 || H5Awrite(a, H5T_NATIVE_DOUBLE, &value) < 0) fail("cannot write attribute '" + key + "'");
+  write_scalar_attr(obj, key, H5T_NATIVE_DOUBLE, &value);
 }
 
 std::string H5File::attr_string(const std::string& obj, const std::string& key) const {

@@ -69,6 +69,8 @@ class H5File {
   std::int64_t open_dataset(const std::string& name) const;
   void write_raw(const std::string& name, const void* data, DType mem, const Shape& shape, const H5WriteOptions& opts);
   void read_raw(const std::string& name, void* out, DType mem, std::int64_t begin, std::int64_t count) const;
+  // `type` is an hid_t (int64_t in HDF5 >= 1.10), kept out of this header so users need no hdf5.h.
+  void write_scalar_attr(const std::string& obj, const std::string& key, std::int64_t type, const void* value);
   void close();
 
   std::filesystem::path path_, temp_;
