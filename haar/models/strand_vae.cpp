@@ -1,0 +1,70 @@
+#include "haar/models/strand_vae.h"
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/io/checkpoint_torch.h"
+#include "haar/io/torch_checkpoint.h"
+
+namespace haar {
+
+StrandVAEOptions read_strand_vae_options(ConfigReader c) {
+  StrandVAEOptions o;
+  o.encoder = c.get_choice("encoder", o.encoder, {"conv", "resnet50"});
+  o.decoder = c.get_choice("decoder", o.decoder, {"mlp", "siren"});
+  o.latent = c.get_in_range("latent", o.latent, 1, 4096);
+  o.points = c.get_in_range("points", o.points, 3, 4096);
+  o.encoder_width = c.get_in_range("encoder_width", o.encoder_width, 8, 8192);
+  o.decoder_width = c.get_in_range("decoder_width", o.decoder_width, 8, 8192);
+  o.decoder_layers = c.get_in_range("decoder_layers", o.decoder_layers, 1, 64);
+  o.input_scale = c.get_in_range("input_scale", o.input_scale, 1e-3, 1e6);
+  c.finish();
+  return o;
+}
+
+StrandVAEImpl::StrandVAEImpl(const StrandVAEOptions& o) : options_(o) {
+  CodecOptions enc{o.latent, o.points, o.encoder_width, 0};
+  // The reference SIREN is 8 x 256 whatever the MLP settings say.
+  CodecOptions dec = o.decoder == "siren" ? CodecOptions{o.latent, o.points, 256, 8}
+                                          : CodecOptions{o.latent, o.points, o.decoder_width, o.decoder_layers};
+  encoder_ = register_module("encoder", make_strand_encoder(o.encoder, enc));
+  decoder_ = register_module("decoder", make_strand_decoder(o.decoder, dec));
+}
+
+std::pair<torch::Tensor, torch::Tensor> StrandVAEImpl::encode(const torch::Tensor& strands) {
+  if (strands.dim() != 3 || strands.size(1) != options_.points || strands.size(2) != 3)
+    throw ShapeError("strand VAE: expected strands [B, " + std::to_string(options_.points) + ", 3], got " +
+                     c10::str(strands.sizes()));
+  const torch::Tensor out = encoder_->forward(strands * options_.input_scale);
+  auto halves = out.chunk(2, 1);
+  return {halves[0], halves[1]};
+}
+
+torch::Tensor StrandVAEImpl::decode(const torch::Tensor& z) {
+  if (z.dim() != 2 || z.size(1) != options_.latent)
+    throw ShapeError("strand VAE: expected latents [B, " + std::to_string(options_.latent) + "], got " +
+                     c10::str(z.sizes()));
+  const torch::Tensor segments = decoder_->forward(z) / options_.input_scale;
+  return torch::cat({torch::zeros({z.size(0), 1, 3}, segments.options()), segments.cumsum(1)}, 1);
+}
+
+StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, bool sample) {
+  StrandVAEOutput out;
+  std::tie(out.mu, out.logvar) = encode(strands);
+  out.z = sample ? out.mu + torch::exp(0.5 * out.logvar) * torch::randn_like(out.mu) : out.mu;
+  out.recon = decode(out.z);
+  return out;
+}
+
+void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint) {
+  const StrandVAEOptions& o = model->options();
+  if (o.encoder != "resnet50" || o.decoder != "siren")
+    throw ConfigError("load_strand_prior: the published prior needs model.encoder: resnet50 and model.decoder: siren");
+  const Checkpoint ckpt = read_torch_checkpoint(checkpoint);
+  for (const char* part : {"encoder", "decoder"}) {
+    const auto tensors = ckpt.sub(part);
+    if (tensors.empty()) throw IoError(checkpoint.string() + ": no '" + std::string(part) + "' state dict; is this strand_ckpt.pth?");
+    load_state_dict(*model->named_children()[part], tensors, checkpoint.string() + " [" + part + "]");
+  }
+}
+
+}  // namespace haar

@@ -1,0 +1,62 @@
+#pragma once
+// The strand VAE: one strand (P points, root-relative, in the local frame of its scalp face) <-> a
+// latent Gaussian. Submodules are named `encoder` and `decoder`, as the two state dicts of Neural
+// Haircut's strand_ckpt.pth, so `load_strand_prior` can fill a resnet50 + siren model from it.
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "haar/models/strand_codec.h"
+
+namespace haar {
+
+class ConfigReader;
+
+struct StrandVAEOptions {
+  std::string encoder = "conv";  // resnet50 | conv
+  std::string decoder = "mlp";   // siren | mlp
+  int latent = 64;
+  int points = 100;
+  int encoder_width = 256;
+  int decoder_width = 512;
+  int decoder_layers = 4;
+  // Strands are multiplied by this before encoding and decoded segments divided by it, so a network
+  // sees O(1) numbers instead of metres. 1 for the published prior, which works in metres.
+  double input_scale = 10.0;
+};
+
+// Reads (and finishes) a `model:` section.
+StrandVAEOptions read_strand_vae_options(ConfigReader section);
+
+struct StrandVAEOutput {
+  torch::Tensor recon;           // [B, P, 3] metres, row 0 = 0
+  torch::Tensor mu, logvar, z;   // [B, latent]
+};
+
+class StrandVAEImpl : public torch::nn::Module {
+ public:
+  explicit StrandVAEImpl(const StrandVAEOptions& options);
+
+  // strands [B, P, 3] (metres) -> (μ, log σ²), each [B, latent].
+  std::pair<torch::Tensor, torch::Tensor> encode(const torch::Tensor& strands);
+  // z [B, latent] -> strands [B, P, 3] (metres): the prefix sum of the decoded segments from a zero root.
+  torch::Tensor decode(const torch::Tensor& z);
+  // Encodes, samples z = μ + σ·ε when `sample` (training) or takes z = μ, and decodes.
+  StrandVAEOutput forward(const torch::Tensor& strands, bool sample);
+
+  const StrandVAEOptions& options() const { return options_; }
+
+ private:
+  StrandVAEOptions options_;
+  std::shared_ptr<StrandEncoder> encoder_;
+  std::shared_ptr<StrandDecoder> decoder_;
+};
+TORCH_MODULE(StrandVAE);
+
+// Fills a model whose encoder is resnet50 and decoder siren from Neural Haircut's strand_ckpt.pth
+// (`encoder` and `decoder` state dicts, names and shapes checked). Throws IoError/ShapeError naming the file.
+void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint);
+
+}  // namespace haar
