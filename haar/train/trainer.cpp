@@ -1,0 +1,324 @@
+#include "haar/train/trainer.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "haar/core/atomic_file.h"
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/progress.h"
+#include "haar/core/rng.h"
+#include "haar/core/safetensors.h"
+
+namespace fs = std::filesystem;
+
+namespace haar {
+namespace {
+
+std::atomic<int> g_signal{0};
+
+extern "C" void on_stop_signal(int sig) { g_signal.store(sig); }
+
+// Installs SIGINT/SIGTERM handlers for the lifetime of a run and restores the previous ones after.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_signal.store(0);
+    prev_int_ = std::signal(SIGINT, on_stop_signal);
+    prev_term_ = std::signal(SIGTERM, on_stop_signal);
+  }
+  ~StopSignals() {
+    std::signal(SIGINT, prev_int_);
+    std::signal(SIGTERM, prev_term_);
+  }
+  bool stopped() const { return g_signal.load() != 0; }
+
+ private:
+  void (*prev_int_)(int);
+  void (*prev_term_)(int);
+};
+
+constexpr const char* kCheckpointDir = "checkpoints";
+constexpr const char* kStepPrefix = "step-";
+
+std::string step_name(std::int64_t step) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%s%09lld", kStepPrefix, static_cast<long long>(step));
+  return buf;
+}
+
+TensorMap named_state(torch::nn::Module& m, const std::string& prefix) {
+  TensorMap out;
+  for (const auto& p : m.named_parameters(true)) out[prefix + p.key()] = p.value().detach();
+  for (const auto& b : m.named_buffers(true)) out[prefix + b.key()] = b.value().detach();
+  return out;
+}
+
+void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const fs::path& file) {
+  torch::NoGradGuard no_grad;
+  const auto copy = [&](const std::string& name, torch::Tensor& target) {
+    const auto it = tensors.find(prefix + name);
+    if (it == tensors.end()) throw IoError(file.string() + ": missing tensor '" + prefix + name + "'");
+    if (it->second.sizes() != target.sizes())
+      throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) +
+                    ", the model wants " + c10::str(target.sizes()) + " (was the config changed?)");
+    target.copy_(it->second);
+  };
+  for (auto& p : m.named_parameters(true)) copy(p.key(), p.value());
+  for (auto& b : m.named_buffers(true)) copy(b.key(), b.value());
+}
+
+void set_lr(torch::optim::Optimizer& opt, double lr) {
+  for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+}
+
+}  // namespace
+
+TrainConfig read_train_config(ConfigReader c) {
+  TrainConfig t;
+  t.steps = c.get_in_range<std::int64_t>("steps", t.steps, 1, std::int64_t{1} << 40);
+  t.grad_accumulation = c.get_in_range("grad_accumulation", t.grad_accumulation, 1, 4096);
+  t.lr = c.get_in_range("lr", t.lr, 0.0, 10.0);
+  t.beta1 = c.get_in_range("beta1", t.beta1, 0.0, 0.999999);
+  t.beta2 = c.get_in_range("beta2", t.beta2, 0.0, 0.999999);
+  t.eps = c.get_in_range("eps", t.eps, 0.0, 1.0);
+  t.weight_decay = c.get_in_range("weight_decay", t.weight_decay, 0.0, 10.0);
+  t.grad_clip = c.get_in_range("grad_clip", t.grad_clip, 0.0, 1e9);
+  {
+    ConfigReader s = c.section("lr_schedule");
+    t.lr_schedule.inv_gamma = s.get_in_range("inv_gamma", t.lr_schedule.inv_gamma, 1e-9, 1e18);
+    t.lr_schedule.power = s.get_in_range("power", t.lr_schedule.power, 0.0, 100.0);
+    t.lr_schedule.warmup = s.get_in_range("warmup", t.lr_schedule.warmup, 0.0, 0.999999999);
+    t.lr_schedule.min_lr = s.get_in_range("min_lr", t.lr_schedule.min_lr, 0.0, 10.0);
+    s.finish();
+  }
+  {
+    ConfigReader s = c.section("ema");
+    t.ema.inv_gamma = s.get_in_range("inv_gamma", t.ema.inv_gamma, 1e-9, 1e18);
+    t.ema.power = s.get_in_range("power", t.ema.power, 0.0, 100.0);
+    t.ema.min_value = s.get_in_range("min", t.ema.min_value, 0.0, 1.0);
+    t.ema.max_value = s.get_in_range("max", t.ema.max_value, 0.0, 1.0);
+    t.ema.start_at = s.get_in_range<std::int64_t>("start_at", t.ema.start_at, 0, std::int64_t{1} << 40);
+    s.finish();
+  }
+  t.log_every = c.get_in_range<std::int64_t>("log_every", t.log_every, 1, std::int64_t{1} << 40);
+  t.checkpoint_every = c.get_in_range<std::int64_t>("checkpoint_every", t.checkpoint_every, 1, std::int64_t{1} << 40);
+  t.keep_checkpoints = c.get_in_range("keep_checkpoints", t.keep_checkpoints, 1, 1000);
+  t.validate_every = c.get_in_range<std::int64_t>("validate_every", t.validate_every, 0, std::int64_t{1} << 40);
+  t.preview_every = c.get_in_range<std::int64_t>("preview_every", t.preview_every, 0, std::int64_t{1} << 40);
+  c.finish();
+  return t;
+}
+
+Trainer::Trainer(const ModelFactory& make_model, const TrainConfig& config, const fs::path& run_dir,
+                 torch::Device device)
+    : config_(config), run_dir_(run_dir), device_(device) {
+  // Both copies start from the same seeded initialisation.
+  torch::manual_seed(derive_seed(config.seed, "train/init"));
+  model_ = make_model();
+  ema_ = make_model();
+  model_->to(device_);
+  ema_->to(device_);
+  {
+    torch::NoGradGuard no_grad;
+    auto src = model_->parameters(true);
+    auto dst = ema_->parameters(true);
+    for (std::size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+    for (auto& p : ema_->parameters(true)) p.requires_grad_(false);
+  }
+  ema_->eval();
+  torch::optim::AdamWOptions opts(config.lr);
+  opts.betas({config.beta1, config.beta2}).eps(config.eps).weight_decay(config.weight_decay);
+  optimizer_ = std::make_unique<torch::optim::AdamW>(model_->parameters(true), opts);
+  fs::create_directories(run_dir_ / kCheckpointDir);
+}
+
+std::vector<fs::path> Trainer::checkpoints() const {
+  std::vector<fs::path> out;
+  const fs::path dir = run_dir_ / kCheckpointDir;
+  if (!fs::is_directory(dir)) return out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    // Complete checkpoints only: a temporary directory never has the final name.
+    if (e.is_directory() && name.rfind(kStepPrefix, 0) == 0 && name.find('.') == std::string::npos &&
+        fs::exists(e.path() / "trainer.json"))
+      out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+fs::path Trainer::save_checkpoint() {
+  const fs::path dir = run_dir_ / kCheckpointDir;
+  const fs::path target = dir / step_name(step_);
+  const fs::path tmp = dir / (step_name(step_) + ".tmp." + std::to_string(::getpid()));
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  try {
+    TensorMap tensors = named_state(*model_, "model.");
+    for (auto& kv : named_state(*ema_, "ema.")) tensors.insert(kv);
+    write_safetensors(tmp / "weights.safetensors", tensors, {{"step", std::to_string(step_)}});
+    torch::serialize::OutputArchive archive;
+    optimizer_->save(archive);
+    archive.save_to((tmp / "optimizer.pt").string());
+    nlohmann::json j = {{"step", step_}, {"ema_updates", ema_updates_}, {"seed", config_.seed}, {"run_info", run_info_}};
+    write_file_atomic(tmp / "trainer.json", [&](std::ostream& out) { out << j.dump(2) << '\n'; }, false);
+    if (fs::exists(target)) fs::remove_all(target);
+    fs::rename(tmp, target);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  // Keep the newest K.
+  auto all = checkpoints();
+  for (std::size_t i = 0; i + static_cast<std::size_t>(config_.keep_checkpoints) < all.size(); ++i) fs::remove_all(all[i]);
+  spdlog::info("checkpoint {}", target.string());
+  return target;
+}
+
+bool Trainer::resume() {
+  const auto all = checkpoints();
+  if (all.empty()) return false;
+  const fs::path dir = all.back();
+  nlohmann::json j;
+  try {
+    std::ifstream in(dir / "trainer.json");
+    j = nlohmann::json::parse(in);
+    step_ = j.at("step").get<std::int64_t>();
+    ema_updates_ = j.at("ema_updates").get<std::int64_t>();
+  } catch (const std::exception& e) {
+    throw IoError((dir / "trainer.json").string() + ": unreadable trainer state (" + e.what() + ")");
+  }
+  const TensorMap tensors = read_safetensors(dir / "weights.safetensors");
+  restore_state(*model_, tensors, "model.", dir / "weights.safetensors");
+  restore_state(*ema_, tensors, "ema.", dir / "weights.safetensors");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from((dir / "optimizer.pt").string(), device_);
+    optimizer_->load(archive);
+  } catch (const c10::Error& e) {
+    throw IoError((dir / "optimizer.pt").string() + ": unreadable optimizer state: " + e.what_without_backtrace());
+  }
+  // The metrics log continues the same run: drop lines from steps the checkpoint does not contain.
+  const fs::path log = run_dir_ / "metrics.jsonl";
+  if (fs::exists(log)) {
+    std::ifstream in(log);
+    std::ostringstream kept;
+    for (std::string line; std::getline(in, line);) {
+      try {
+        if (nlohmann::json::parse(line).value("step", std::int64_t{0}) <= step_) kept << line << '\n';
+      } catch (const nlohmann::json::exception&) {  // a line cut by the kill
+      }
+    }
+    write_file_atomic(log, [&](std::ostream& out) { out << kept.str(); }, false);
+  }
+  spdlog::info("resumed from {} (step {})", dir.string(), step_);
+  return true;
+}
+
+void Trainer::update_ema() {
+  const double decay = ema_warmup_decay(ema_updates_++, config_.ema);
+  torch::NoGradGuard no_grad;
+  auto src = model_->parameters(true);
+  auto dst = ema_->parameters(true);
+  // θ_ema ← θ_ema + (1 − decay)(θ − θ_ema)
+  for (std::size_t i = 0; i < src.size(); ++i) dst[i].lerp_(src[i], 1.0 - decay);
+  auto sb = model_->buffers(true);
+  auto db = ema_->buffers(true);
+  for (std::size_t i = 0; i < sb.size(); ++i) db[i].copy_(sb[i]);
+}
+
+void Trainer::optimizer_step(const LossFn& loss, std::map<std::string, double>& logged) {
+  torch::manual_seed(derive_seed(config_.seed, "train/step", static_cast<std::uint64_t>(step_)));
+  model_->train();
+  optimizer_->zero_grad();
+  const double scale = 1.0 / config_.grad_accumulation;
+  for (int micro = 0; micro < config_.grad_accumulation; ++micro) {
+    LossTerms terms = loss(step_, micro);
+    const auto it = terms.find("loss");
+    if (it == terms.end()) throw ShapeError("training: the loss function returned no 'loss' term");
+    (it->second * scale).backward();
+    for (const auto& [name, value] : terms) logged[name] += value.detach().item<double>() * scale;
+  }
+  if (!std::isfinite(logged["loss"]))
+    throw ShapeError("training diverged at step " + std::to_string(step_) +
+                     " (loss is not finite); lower train.lr or raise train.grad_clip's strictness");
+  if (config_.grad_clip > 0)
+    logged["grad_norm"] = torch::nn::utils::clip_grad_norm_(model_->parameters(true), config_.grad_clip);
+  const double lr = inverse_lr(config_.lr, step_, config_.lr_schedule);
+  set_lr(*optimizer_, lr);
+  logged["lr"] = lr;
+  optimizer_->step();
+  update_ema();
+  ++step_;
+}
+
+void Trainer::log_metrics(const std::map<std::string, double>& metrics) {
+  nlohmann::json j;
+  j["step"] = step_;
+  for (const auto& [k, v] : metrics) j[k] = v;
+  std::ofstream out(run_dir_ / "metrics.jsonl", std::ios::app);
+  out << j.dump() << '\n';
+  if (!out) throw IoError((run_dir_ / "metrics.jsonl").string() + ": cannot append (disk full?)");
+}
+
+void Trainer::run_hook(const HookFn& hook, const char* what) {
+  if (!hook) return;
+  torch::NoGradGuard no_grad;
+  const auto metrics = hook(*ema_, step_);
+  if (metrics.empty()) return;
+  std::map<std::string, double> tagged;
+  std::string line;
+  for (const auto& [k, v] : metrics) {
+    tagged[std::string(what) + "/" + k] = v;
+    line += fmt::format(" {} {:.5g}", k, v);
+  }
+  log_metrics(tagged);
+  spdlog::info("step {} {}:{}", step_, what, line);
+}
+
+bool Trainer::run(const LossFn& loss) {
+  StopSignals signals;
+  Progress progress("train", config_.steps);
+  progress.set(step_);
+  std::map<std::string, double> window;
+  std::int64_t in_window = 0;
+  while (step_ < config_.steps) {
+    std::map<std::string, double> logged;
+    optimizer_step(loss, logged);
+    for (const auto& [k, v] : logged) window[k] += v;
+    ++in_window;
+    progress.set(step_);
+    if (step_ % config_.log_every == 0 || step_ == config_.steps) {
+      for (auto& kv : window) kv.second /= static_cast<double>(in_window);
+      log_metrics(window);
+      progress.set_postfix(fmt::format("loss {:.4g} lr {:.2e}", window["loss"], window["lr"]));
+      window.clear();
+      in_window = 0;
+    }
+    const bool last = step_ == config_.steps;
+    if ((config_.validate_every && step_ % config_.validate_every == 0) || last) run_hook(validate_, "val");
+    if ((config_.preview_every && step_ % config_.preview_every == 0) || last) run_hook(preview_, "preview");
+    if (step_ % config_.checkpoint_every == 0 || last) save_checkpoint();
+    if (signals.stopped() && !last) {
+      progress.done();
+      spdlog::warn("stopped by signal at step {}; resume with --resume", step_);
+      save_checkpoint();
+      return false;
+    }
+  }
+  progress.done();
+  return true;
+}
+
+}  // namespace haar

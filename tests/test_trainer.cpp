@@ -1,0 +1,131 @@
+// The shared training loop: loss decreases, checkpoints rotate, kill + resume reproduces the
+// uninterrupted run exactly, EMA follows the warm-up schedule.
+#include <catch2/catch.hpp>
+#include <csignal>
+#include <filesystem>
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/rng.h"
+#include "haar/train/trainer.h"
+#include "test_util.h"
+
+namespace {
+
+struct TinyImpl : torch::nn::Module {
+  TinyImpl() : fc1(register_module("fc1", torch::nn::Linear(4, 16))), fc2(register_module("fc2", torch::nn::Linear(16, 1))) {}
+  torch::Tensor forward(const torch::Tensor& x) { return fc2(torch::tanh(fc1(x))); }
+  torch::nn::Linear fc1, fc2;
+};
+TORCH_MODULE(Tiny);
+
+haar::TrainConfig tiny_config(std::int64_t steps) {
+  haar::TrainConfig c;
+  c.steps = steps;
+  c.lr = 1e-2;
+  c.lr_schedule.warmup = 0.5;
+  c.checkpoint_every = 5;
+  c.keep_checkpoints = 2;
+  c.log_every = 1;
+  c.grad_accumulation = 2;
+  c.seed = 7;
+  return c;
+}
+
+// A regression target; the batch of step k depends only on (seed, k), as the trainer expects.
+haar::LossTerms loss_of(torch::nn::Module& m, std::int64_t step, int micro) {
+  torch::manual_seed(haar::derive_seed(7, "test/batch", static_cast<std::uint64_t>(step * 2 + micro)));
+  const torch::Tensor x = torch::randn({32, 4});
+  const torch::Tensor y = (x.select(1, 0) * 0.5 - x.select(1, 2)).unsqueeze(1) + 0.05 * torch::randn({32, 1});
+  auto* tiny = dynamic_cast<TinyImpl*>(&m);
+  const torch::Tensor loss = torch::mse_loss(tiny->forward(x), y);
+  return {{"loss", loss}, {"rmse", loss.detach().sqrt()}};
+}
+
+haar::Trainer make_trainer(const std::filesystem::path& dir, std::int64_t steps) {
+  return haar::Trainer([] { return std::static_pointer_cast<torch::nn::Module>(Tiny().ptr()); }, tiny_config(steps), dir,
+                       torch::kCPU);
+}
+
+std::vector<torch::Tensor> weights(torch::nn::Module& m) {
+  std::vector<torch::Tensor> out;
+  for (const auto& p : m.parameters()) out.push_back(p.detach().clone());
+  return out;
+}
+
+bool same(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!torch::equal(a[i], b[i])) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("trainer: the loss drops and checkpoints rotate", "[train]") {
+  const auto dir = haar::testing::test_dir("trainer_basic");
+  haar::Trainer t = make_trainer(dir, 60);
+  auto& model = t.model();
+  const double first = loss_of(model, 0, 0).at("loss").item<double>();
+  REQUIRE(t.run([&](std::int64_t s, int m) { return loss_of(model, s, m); }));
+  CHECK(t.step() == 60);
+  const double last = loss_of(model, 1000, 0).at("loss").item<double>();
+  CHECK(last < 0.5 * first);
+  CHECK(t.checkpoints().size() == 2);
+  CHECK(t.checkpoints().back().filename() == "step-000000060");
+  const std::string log = haar::testing::read_text(dir / "metrics.jsonl");
+  CHECK(std::count(log.begin(), log.end(), '\n') == 60);
+}
+
+TEST_CASE("trainer: a run stopped by SIGINT resumes to the same weights", "[train]") {
+  const auto full_dir = haar::testing::test_dir("trainer_full");
+  haar::Trainer full = make_trainer(full_dir, 20);
+  auto& fm = full.model();
+  full.run([&](std::int64_t s, int m) { return loss_of(fm, s, m); });
+
+  const auto dir = haar::testing::test_dir("trainer_killed");
+  {
+    haar::Trainer first = make_trainer(dir, 20);
+    auto& m1 = first.model();
+    const bool finished = first.run([&](std::int64_t s, int m) {
+      if (s == 7 && m == 0) std::raise(SIGINT);
+      return loss_of(m1, s, m);
+    });
+    CHECK_FALSE(finished);
+    CHECK(first.step() == 8);
+  }
+  haar::Trainer second = make_trainer(dir, 20);
+  REQUIRE(second.resume());
+  CHECK(second.step() == 8);
+  auto& m2 = second.model();
+  REQUIRE(second.run([&](std::int64_t s, int m) { return loss_of(m2, s, m); }));
+  CHECK(same(weights(second.model()), weights(full.model())));
+  CHECK(same(weights(second.ema()), weights(full.ema())));
+  const std::string log = haar::testing::read_text(dir / "metrics.jsonl");
+  CHECK(std::count(log.begin(), log.end(), '\n') == 20);
+}
+
+TEST_CASE("trainer: EMA copies the first step, then lags the model", "[train]") {
+  const auto dir = haar::testing::test_dir("trainer_ema");
+  haar::Trainer t = make_trainer(dir, 1);
+  auto& model = t.model();
+  t.run([&](std::int64_t s, int m) { return loss_of(model, s, m); });
+  CHECK(same(weights(t.model()), weights(t.ema())));  // decay 0 on the first update
+  haar::Trainer t2 = make_trainer(haar::testing::test_dir("trainer_ema2"), 5);
+  auto& m2 = t2.model();
+  t2.run([&](std::int64_t s, int m) { return loss_of(m2, s, m); });
+  CHECK_FALSE(same(weights(t2.model()), weights(t2.ema())));
+}
+
+TEST_CASE("trainer: config keys are validated", "[train]") {
+  const auto c = haar::read_train_config(haar::ConfigReader::from_string(
+      "steps: 50\nlr: 3.0e-4\nlr_schedule:\n  warmup: 0.9\nema:\n  power: 0.75\n", "t.yaml"));
+  CHECK(c.steps == 50);
+  CHECK(c.lr == 3e-4);
+  CHECK(c.lr_schedule.warmup == 0.9);
+  CHECK(c.ema.power == 0.75);
+  CHECK_THROWS_WITH(haar::read_train_config(haar::ConfigReader::from_string("stpes: 5\n", "t.yaml")),
+                    Catch::Contains("did you mean 'steps'"));
+  CHECK_THROWS_WITH(haar::read_train_config(haar::ConfigReader::from_string("lr: -1\n", "t.yaml")),
+                    Catch::Contains("t.yaml:1: lr"));
+}
