@@ -1,22 +1,41 @@
 // haar_data: hairstyle data tools — convert between hair formats, inspect files, build the default head,
-// grow a sample hairstyle, preview the scalp parametrisation.
+// grow a sample hairstyle, preview the scalp parametrisation, and build datasets (synth, import, augment,
+// stats, sheet).
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <array>
+#include <exception>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <memory>
+#include <thread>
 
 #include "haar/core/app.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/paths.h"
+#include "haar/core/progress.h"
+#include "haar/core/rng.h"
+#include "haar/data/augment.h"
+#include "haar/data/dataset.h"
+#include "haar/data/dataset_synth.h"
+#include "haar/data/import.h"
 #include "haar/data/sample_groom.h"
+#include "haar/data/synth.h"
+#include "haar/data/synth_config.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/head_builder.h"
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/io/hair_io.h"
+#include "haar/render/contact_sheet.h"
+#include "haar/render/font.h"
 #include "haar/render/image.h"
+#include "haar/render/strand_renderer.h"
+#include "haar/text/captions.h"
 
 using namespace haar;
 
@@ -73,6 +92,152 @@ Image scalp_preview(const ScalpMap& m) {
   return img;
 }
 
+
+// Runs produce(i) for i < n on `threads` threads in blocks and hands the results to consume(i, result)
+// in index order on the calling thread, so output bytes do not depend on the thread count.
+template <class T, class Produce, class Consume>
+void parallel_ordered(std::size_t n, int threads, Produce produce, Consume consume) {
+  const std::size_t block = static_cast<std::size_t>(std::max(1, threads));
+  std::vector<T> results(block);
+  for (std::size_t start = 0; start < n; start += block) {
+    const std::size_t count = std::min(block, n - start);
+    std::vector<std::exception_ptr> errors(count);
+    std::vector<std::thread> pool;
+    for (std::size_t k = 0; k < count; ++k)
+      pool.emplace_back([&, k] {
+        try {
+          results[k] = produce(start + k);
+        } catch (...) {
+          errors[k] = std::current_exception();
+        }
+      });
+    for (auto& t : pool) t.join();
+    for (std::size_t k = 0; k < count; ++k) {
+      if (errors[k]) std::rethrow_exception(errors[k]);
+      consume(start + k, std::move(results[k]));
+    }
+  }
+}
+
+int thread_count(int requested) {
+  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// `n` record indices spread evenly over the dataset.
+std::vector<std::size_t> spread_indices(std::size_t size, std::size_t n) {
+  std::vector<std::size_t> out;
+  n = std::min(n, size);
+  for (std::size_t k = 0; k < n; ++k) out.push_back(k * size / n);
+  return out;
+}
+
+std::string attribute_summary(const DatasetRecord& r) {
+  if (!r.attributes) return r.source;
+  const HairAttributes& a = *r.attributes;
+  std::string s = to_string(a.length) + ", " + to_string(a.texture) + ", bangs " + to_string(a.bangs);
+  const std::string style = named_style(a);
+  return style.empty() ? s : style + ": " + s;
+}
+
+std::string sheet_caption(std::size_t index, const DatasetRecord& r) {
+  return "#" + std::to_string(index) + " " + (r.captions.empty() ? attribute_summary(r) : r.captions.front());
+}
+
+Image render_cell(const Strands& s, const Head& head, int size) {
+  RenderOptions ro;
+  ro.width = ro.height = size;
+  ro.line_width = 1.f;
+  return render_hair(s, &head.mesh, ro);
+}
+
+void write_sheet(const std::string& path, const std::vector<Image>& cells, const std::vector<std::string>& captions) {
+  SheetOptions so;
+  so.caption_scale = 1;
+  so.caption_lines = 3;
+  write_png(path, contact_sheet(cells, captions, so));
+  spdlog::info("wrote contact sheet of {} hairstyles to {}", cells.size(), path);
+}
+
+void fill_rect(Image& img, int x0, int y0, int x1, int y1, const std::array<std::uint8_t, 3>& c) {
+  for (int y = std::max(0, y0); y < std::min(img.height, y1); ++y)
+    for (int x = std::max(0, x0); x < std::min(img.width, x1); ++x) std::copy(c.begin(), c.end(), img.at(x, y));
+}
+
+// A bar chart of strand lengths (cm), drawn with the built-in font: no plotting library needed.
+Image length_histogram(const std::vector<float>& lengths_m, const std::string& title) {
+  const int W = 720, H = 420, left = 60, right = 20, top = 40, bottom = 60, bins = 40;
+  const std::uint8_t white[3] = {255, 255, 255};
+  Image img(W, H, 3, white);
+  const float max_cm = std::max(1.f, 100.f * *std::max_element(lengths_m.begin(), lengths_m.end()));
+  std::vector<std::size_t> counts(bins, 0);
+  for (float l : lengths_m) ++counts[static_cast<std::size_t>(std::min(bins - 1, static_cast<int>(100.f * l / max_cm * bins)))];
+  const std::size_t peak = std::max<std::size_t>(1, *std::max_element(counts.begin(), counts.end()));
+  const int pw = W - left - right, ph = H - top - bottom;
+  for (int b = 0; b < bins; ++b) {
+    const int h = static_cast<int>(std::lround(static_cast<double>(ph) * counts[static_cast<std::size_t>(b)] / peak));
+    fill_rect(img, left + b * pw / bins + 1, top + ph - h, left + (b + 1) * pw / bins, top + ph, {70, 110, 170});
+  }
+  fill_rect(img, left, top + ph, left + pw, top + ph + 1, {0, 0, 0});
+  fill_rect(img, left - 1, top, left, top + ph, {0, 0, 0});
+  const std::array<std::uint8_t, 3> ink{0, 0, 0};
+  draw_text(img, left, 12, title, 2, ink);
+  char buf[64];
+  for (int k = 0; k <= 4; ++k) {
+    std::snprintf(buf, sizeof buf, "%.0f", max_cm * k / 4);
+    draw_text(img, left + k * pw / 4 - text_width(buf, 1) / 2, top + ph + 8, buf, 1, ink);
+  }
+  draw_text(img, left + pw / 2 - text_width("strand length (cm)", 2) / 2, H - 28, "strand length (cm)", 2, ink);
+  std::snprintf(buf, sizeof buf, "%zu", peak);
+  draw_text(img, 4, top, buf, 1, ink);
+  return img;
+}
+
+// Procedural records regenerate through the Synthesizer of the generator they name.
+std::unique_ptr<Dataset> open_dataset(const std::string& path) {
+  auto d = std::make_unique<Dataset>(path);
+  d->set_synth_source(make_synth_source(path));
+  return d;
+}
+
+void print_stats(const Dataset& d) {
+  std::printf("%s\n  records            %zu (points per strand %d)\n", d.path().c_str(), d.size(), d.points());
+  std::map<std::string, std::size_t> by_kind, by_split;
+  std::map<std::string, std::map<std::string, std::size_t>> by_attr;
+  std::int64_t smin = -1, smax = 0, stotal = 0;
+  std::size_t captions = 0, labelled = 0;
+  for (const auto& r : d.records()) {
+    ++by_kind[to_string(r.kind)];
+    ++by_split[to_string(r.split)];
+    captions += r.captions.size();
+    smin = smin < 0 ? r.num_strands : std::min(smin, r.num_strands);
+    smax = std::max(smax, r.num_strands);
+    stotal += r.num_strands;
+    if (!r.attributes) continue;
+    ++labelled;
+    const HairAttributes& a = *r.attributes;
+    ++by_attr["length"][to_string(a.length)];
+    ++by_attr["texture"][to_string(a.texture)];
+    ++by_attr["bangs"][to_string(a.bangs)];
+    ++by_attr["parting"][to_string(a.parting)];
+    ++by_attr["volume"][to_string(a.volume)];
+    ++by_attr["afro"][a.afro ? "yes" : "no"];
+    const std::string style = named_style(a);
+    if (!style.empty()) ++by_attr["named style"][style];
+  }
+  const auto print_map = [](const char* name, const std::map<std::string, std::size_t>& m) {
+    std::printf("  %-18s", name);
+    for (const auto& [k, v] : m) std::printf(" %s %zu ·", k.c_str(), v);
+    std::printf("\n");
+  };
+  print_map("kind", by_kind);
+  print_map("split", by_split);
+  std::printf("  strands            min %lld, mean %.0f, max %lld\n", static_cast<long long>(std::max<std::int64_t>(smin, 0)),
+              d.size() ? static_cast<double>(stotal) / static_cast<double>(d.size()) : 0.0, static_cast<long long>(smax));
+  std::printf("  captions           %zu (%.1f per record)\n  labelled           %zu\n", captions,
+              d.size() ? static_cast<double>(captions) / static_cast<double>(d.size()) : 0.0, labelled);
+  for (const auto& [name, m] : by_attr) print_map(name.c_str(), m);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -124,6 +289,50 @@ int main(int argc, char** argv) {
   scalp->add_option("--head", head_obj, "Head OBJ (default: the shipped head)");
   scalp->add_option("-r,--resolution", resolution, "Raster resolution T")->capture_default_str()->check(CLI::Range(2, kMaxScalpResolution));
 
+  // Dataset tools.
+  std::string synth_config, import_config, augment_config, head_flag, sheet_path, plot_path, align_path;
+  std::size_t count = 0, sheet_n = 24, sample_n = 16;
+  int variants = 10, captions_n = 6;
+  bool append = false, store_strands = false;
+  double val_fraction = 0.05, test_fraction = 0.05;
+
+  auto* synth = app.add_subcommand("synth", "Synthesise a procedural hairstyle dataset (strands regenerated on read)");
+  synth->add_option("-n,--count", count, "Number of hairstyles")->required()->check(CLI::Range(1, 10000000));
+  synth->add_option("-o,--output", out, "Output dataset (.h5)")->required();
+  synth->add_option("--config", synth_config, "Synth config (synth: and head: sections)")->default_val(config_dir().string() + "/data/synth.yaml");
+  synth->add_option("--sheet", sheet_path, "Also write a contact sheet of a spread of the hairstyles (PNG)");
+  synth->add_option("--sheet-count", sheet_n, "Hairstyles on the sheet")->capture_default_str();
+  synth->add_option("--captions", captions_n, "Captions per hairstyle")->capture_default_str()->check(CLI::Range(0, 100));
+  synth->add_flag("--store-strands", store_strands, "Store the strands too (~7 MB per 20k-strand hairstyle) instead of regenerating them");
+  synth->add_flag("--append", append, "Add to an existing dataset instead of replacing it");
+  synth->add_option("--val-fraction", val_fraction, "Share of hairstyles in the val split")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  synth->add_option("--test-fraction", test_fraction, "Share of hairstyles in the test split")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+
+  auto* import = app.add_subcommand("import", "Import a folder of .data/.hair/.bin/.ply hairstyles (+ .json caption sidecars)");
+  import->add_option("dir", in, "Folder of hair files")->required();
+  import->add_option("-o,--output", out, "Output dataset (.h5)")->required();
+  import->add_option("--config", import_config, "Import config (import: section)");
+  import->add_option("--align", align_path, "File with a 4x4 row-major alignment matrix (overrides the config)");
+  import->add_flag("--append", append, "Add to an existing dataset instead of replacing it");
+
+  auto* augment = app.add_subcommand("augment", "Add K augmented variants of every hairstyle (stretch, rotation, curl, cut)");
+  augment->add_option("input", in, "Input dataset (.h5)")->required();
+  augment->add_option("-o,--output", out, "Output dataset: the input's records plus their variants")->required();
+  augment->add_option("-k,--variants", variants, "Variants per hairstyle")->capture_default_str()->check(CLI::Range(1, 1000));
+  augment->add_option("--config", augment_config, "Augment config (augment: and head: sections)")->default_val(config_dir().string() + "/data/augment.yaml");
+  augment->add_option("--captions", captions_n, "Captions per labelled variant")->capture_default_str()->check(CLI::Range(0, 100));
+
+  auto* stats = app.add_subcommand("stats", "Counts per attribute, kind and split; strand counts; a strand-length histogram");
+  stats->add_option("dataset", in, "Dataset (.h5)")->required();
+  stats->add_option("--plot", plot_path, "Write the strand-length histogram of a sample of records (PNG)");
+  stats->add_option("--sample", sample_n, "Records the histogram samples")->capture_default_str();
+
+  auto* sheet = app.add_subcommand("sheet", "Contact sheet of a spread of a dataset's hairstyles, with captions");
+  sheet->add_option("dataset", in, "Dataset (.h5)")->required();
+  sheet->add_option("-o,--output", out, "Output PNG")->required();
+  sheet->add_option("-n,--count", sheet_n, "Hairstyles on the sheet")->capture_default_str()->check(CLI::Range(1, 1000));
+  sheet->add_option("--head", head_flag, "Head OBJ to draw (default: the shipped head)");
+
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     so.seed = common.seed;
@@ -158,6 +367,141 @@ int main(int argc, char** argv) {
       write_png(out, scalp_preview(m));
       spdlog::info("T={}: {} of {} texels on the scalp ({:.1f} %), raster {:.3f} s -> {}", resolution, m.num_valid(),
                    resolution * resolution, 100.0 * m.num_valid() / (resolution * resolution), dt, out);
+    } else if (*synth) {
+      ConfigReader root = std::filesystem::exists(synth_config) ? ConfigReader::from_file(synth_config)
+                                                                : ConfigReader::empty(synth_config + " (missing: defaults)");
+      const SynthConfig sc = read_synth_config(root.section("synth"));
+      const HeadConfig hc = read_head_config(root.section("head"));
+      root.finish();
+      const Head h = load_configured_head(hc);
+      const Synthesizer synthesizer(h, sc);
+      DatasetWriter w = append && std::filesystem::exists(out) ? DatasetWriter::append(out) : DatasetWriter(out, sc.points);
+      const std::int32_t gen = w.add_generator(synth_generator_info(root.resolved_yaml(), hc.obj, h));
+      const std::vector<std::size_t> on_sheet = sheet_path.empty() ? std::vector<std::size_t>{} : spread_indices(count, sheet_n);
+      std::vector<Image> cells;
+      std::vector<std::string> cell_captions;
+      struct Made {
+        DatasetRecord rec;
+        Strands strands;
+        Image cell;
+      };
+      Progress progress("synth", static_cast<std::int64_t>(count));
+      const std::size_t first = w.size();
+      parallel_ordered<Made>(count, thread_count(common.threads), [&](std::size_t i) {
+            Made m;
+            m.rec.kind = RecordKind::Synth;
+            m.rec.generator = gen;
+            m.rec.seed = common.seed;
+            m.rec.item = i;
+            m.rec.attributes = synthesizer.draw_attributes(common.seed, i);
+            m.rec.captions = make_captions(*m.rec.attributes, common.seed, i, captions_n);
+            m.rec.source = "synth:" + std::to_string(common.seed) + "/" + std::to_string(i);
+            m.rec.split = split_for_key(m.rec.source, val_fraction, test_fraction);
+            m.strands = synthesizer.grow(*m.rec.attributes, common.seed, i);
+            if (std::binary_search(on_sheet.begin(), on_sheet.end(), i)) m.cell = render_cell(m.strands, h, 320);
+            return m;
+          }, [&](std::size_t i, Made&& m) {
+            if (!m.cell.pixels.empty()) {
+              cells.push_back(std::move(m.cell));
+              cell_captions.push_back(sheet_caption(first + i, m.rec));
+            }
+            if (store_strands) m.rec.kind = RecordKind::Stored, m.rec.generator = -1;
+            w.add(std::move(m.rec), m.strands);
+            progress.tick();
+          });
+      progress.done();
+      w.commit();
+      spdlog::info("wrote {} records ({} new) to {} ({:.1f} MB)", w.size(), count, out,
+                   static_cast<double>(std::filesystem::file_size(out)) / 1e6);
+      if (!cells.empty()) write_sheet(sheet_path, cells, cell_captions);
+    } else if (*import) {
+      ConfigReader root = import_config.empty() ? ConfigReader::empty() : ConfigReader::from_file(import_config);
+      ImportConfig ic = read_import_config(root.section("import"));
+      root.finish();
+      if (!align_path.empty()) ic.align = read_matrix_file(align_path);
+      DatasetWriter w = append && std::filesystem::exists(out) ? DatasetWriter::append(out) : DatasetWriter(out, ic.points);
+      const ImportReport report = import_folder(in, ic, w);
+      for (const auto& [file, why] : report.skipped) spdlog::warn("skipped {}: {}", file.filename().string(), why);
+      if (report.imported.empty()) throw IoError(in + ": no hairstyle could be imported (" + std::to_string(report.skipped.size()) + " skipped)");
+      w.commit();
+      spdlog::info("imported {} hairstyles, skipped {}; {} records in {}", report.imported.size(), report.skipped.size(), w.size(), out);
+    } else if (*augment) {
+      ConfigReader root = ConfigReader::from_file(augment_config);
+      const AugmentConfig ac = read_augment_config(root.section("augment"));
+      const HeadConfig hc = read_head_config(root.section("head"));
+      root.finish();
+      const Head h = load_configured_head(hc);
+      const Augmenter augmenter(h, ac);
+      const auto src_ptr = open_dataset(in);
+      const Dataset& src = *src_ptr;
+      DatasetWriter w(out, src.points());
+      for (std::size_t i = 0; i < src.size(); ++i) w.copy_record(src, i, 0);
+      GeneratorInfo g;
+      g.kind = RecordKind::Augmented;
+      g.config_yaml = root.resolved_yaml();
+      g.head_obj = hc.obj;
+      g.head_fingerprint = head_fingerprint(h);
+      const std::int32_t gen = w.add_generator(g);
+      using Variants = std::vector<std::pair<DatasetRecord, Strands>>;
+      Progress progress("augment", static_cast<std::int64_t>(src.size()));
+      parallel_ordered<Variants>(src.size(), thread_count(common.threads), [&](std::size_t i) {
+            const DatasetRecord& parent = src.record(i);
+            const Strands strands = src.strands(i);
+            const std::uint64_t seed = derive_seed(common.seed, "augment/record", i);
+            Variants vs;
+            for (int j = 0; j < variants; ++j) {
+              Augmenter::Variant v = augmenter.apply(strands, parent.attributes, seed, static_cast<std::uint64_t>(j));
+              DatasetRecord r;
+              r.kind = RecordKind::Augmented;
+              r.generator = gen;
+              r.parent = static_cast<std::int64_t>(i);
+              r.seed = seed;
+              r.item = static_cast<std::uint64_t>(j);
+              r.attributes = v.attributes;
+              // Unlabelled variants keep their source's captions: nothing says what changed in words.
+              r.captions = v.attributes ? make_captions(*v.attributes, seed, static_cast<std::uint64_t>(j), captions_n) : parent.captions;
+              r.source = "augment:" + std::to_string(i) + "/" + std::to_string(j);
+              r.split = parent.split;  // variants never leak across splits
+              vs.emplace_back(std::move(r), std::move(v.strands));
+            }
+            return vs;
+          }, [&](std::size_t, Variants&& vs) {
+            for (auto& [r, s] : vs) w.add(std::move(r), s);
+            progress.tick();
+          });
+      progress.done();
+      w.commit();
+      spdlog::info("wrote {} records ({} inputs x {} variants + inputs) to {}", w.size(), src.size(), variants, out);
+    } else if (*stats) {
+      const auto dp = open_dataset(in);
+      const Dataset& d = *dp;
+      print_stats(d);
+      if (!plot_path.empty()) {
+        std::vector<float> lengths;
+        for (std::size_t i : spread_indices(d.size(), sample_n)) {
+          const Strands s = d.strands(i);
+          for (std::size_t k = 0; k < s.num_strands(); ++k) lengths.push_back(strand_length(s, k));
+        }
+        if (lengths.empty()) throw IoError(in + ": no strands to plot");
+        write_png(plot_path, length_histogram(lengths, std::to_string(lengths.size()) + " strands of " +
+                                                           std::to_string(std::min(sample_n, d.size())) + " hairstyles"));
+        spdlog::info("wrote strand-length histogram to {}", plot_path);
+      }
+    } else if (*sheet) {
+      const auto dp = open_dataset(in);
+      const Dataset& d = *dp;
+      if (d.size() == 0) throw IoError(in + ": the dataset has no records");
+      const Head h = load_configured_head(head_from(head_flag));
+      const std::vector<std::size_t> idx = spread_indices(d.size(), sheet_n);
+      std::vector<Image> cells(idx.size());
+      std::vector<std::string> caps;
+      parallel_ordered<Image>(idx.size(), thread_count(common.threads),
+                              [&](std::size_t k) { return render_cell(d.strands(idx[k]), h, 320); },
+                              [&](std::size_t k, Image&& img) {
+                                cells[k] = std::move(img);
+                                caps.push_back(sheet_caption(idx[k], d.record(idx[k])));
+                              });
+      write_sheet(out, cells, caps);
     }
     return 0;
   });

@@ -142,7 +142,9 @@ void H5File::create_group(const std::string& name) {
   if (has(name)) return;
   Id lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
   H5Pset_create_intermediate_group(lcpl, 1);
-  Id g(H5Gcreate2(id_, name.c_str(), lcpl, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  Id gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+  H5Pset_obj_track_times(gcpl, 0);
+  Id g(H5Gcreate2(id_, name.c_str(), lcpl, gcpl, H5P_DEFAULT), H5Gclose);
   if (g < 0) fail("cannot create group '" + name + "'");
 }
 
@@ -173,6 +175,8 @@ void H5File::write_raw(const std::string& name, const void* data, DType mem, con
   std::vector<hsize_t> dims(shape.begin(), shape.end());
   Id space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  // No creation/modification times in the file: the same data must give the same bytes.
+  H5Pset_obj_track_times(dcpl, 0);
   const std::int64_t total = product(shape);
   if (opts.compression > 0 && total > 0) {
     std::vector<hsize_t> chunk = dims;

@@ -3,6 +3,7 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/io/checkpoint_torch.h"
+#include "haar/core/safetensors.h"
 #include "haar/io/torch_checkpoint.h"
 
 namespace haar {
@@ -65,6 +66,55 @@ void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint
     if (tensors.empty()) throw IoError(checkpoint.string() + ": no '" + std::string(part) + "' state dict; is this strand_ckpt.pth?");
     load_state_dict(*model->named_children()[part], tensors, checkpoint.string() + " [" + part + "]");
   }
+}
+
+}  // namespace haar
+
+namespace haar {
+
+void save_strand_vae(const std::filesystem::path& path, StrandVAE& model) {
+  TensorMap tensors;
+  for (const auto& p : model->named_parameters(true)) tensors[p.key()] = p.value().detach();
+  for (const auto& b : model->named_buffers(true)) tensors[b.key()] = b.value().detach();
+  const StrandVAEOptions& o = model->options();
+  write_safetensors(path, tensors,
+                    {{"haar.kind", "strand_vae"}, {"encoder", o.encoder}, {"decoder", o.decoder},
+                     {"latent", std::to_string(o.latent)}, {"points", std::to_string(o.points)},
+                     {"encoder_width", std::to_string(o.encoder_width)}, {"decoder_width", std::to_string(o.decoder_width)},
+                     {"decoder_layers", std::to_string(o.decoder_layers)}, {"input_scale", std::to_string(o.input_scale)}});
+}
+
+StrandVAE load_strand_vae(const std::filesystem::path& path) {
+  Metadata meta;
+  const TensorMap tensors = read_safetensors(path, &meta);
+  if (meta["haar.kind"] != "strand_vae") throw IoError(path.string() + ": not a haar strand VAE file (no haar.kind = strand_vae)");
+  StrandVAEOptions o;
+  try {
+    o.encoder = meta.at("encoder");
+    o.decoder = meta.at("decoder");
+    o.latent = std::stoi(meta.at("latent"));
+    o.points = std::stoi(meta.at("points"));
+    o.encoder_width = std::stoi(meta.at("encoder_width"));
+    o.decoder_width = std::stoi(meta.at("decoder_width"));
+    o.decoder_layers = std::stoi(meta.at("decoder_layers"));
+    o.input_scale = std::stod(meta.at("input_scale"));
+  } catch (const std::exception& e) {
+    throw IoError(path.string() + ": incomplete strand VAE metadata (" + e.what() + ")");
+  }
+  StrandVAE model(o);
+  std::map<std::string, torch::Tensor> targets;
+  for (const auto& p : model->named_parameters(true)) targets[p.key()] = p.value();
+  for (const auto& b : model->named_buffers(true)) targets[b.key()] = b.value();
+  torch::NoGradGuard no_grad;
+  for (auto& [name, t] : targets) {
+    const auto it = tensors.find(name);
+    if (it == tensors.end()) throw IoError(path.string() + ": missing tensor '" + name + "'");
+    if (it->second.sizes() != t.sizes())
+      throw IoError(path.string() + ": '" + name + "' has shape " + c10::str(it->second.sizes()) + ", expected " + c10::str(t.sizes()));
+    t.copy_(it->second);
+  }
+  model->eval();
+  return model;
 }
 
 }  // namespace haar

@@ -55,6 +55,11 @@ class StrandVAEImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StrandVAE);
 
+// A trained VAE as one safetensors file: its weights plus its options in the metadata, so a model file
+// is self-describing (haar_data encode and haar_sample rebuild it without the training config).
+void save_strand_vae(const std::filesystem::path& path, StrandVAE& model);
+StrandVAE load_strand_vae(const std::filesystem::path& path);
+
 // Fills a model whose encoder is resnet50 and decoder siren from Neural Haircut's strand_ckpt.pth
 // (`encoder` and `decoder` state dicts, names and shapes checked). Throws IoError/ShapeError naming the file.
 void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint);

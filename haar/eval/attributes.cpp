@@ -1,0 +1,454 @@
+#include "haar/eval/attributes.h"
+
+#include <Eigen/Geometry>
+#include <nanoflann.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+#include "haar/core/error.h"
+
+namespace haar {
+namespace {
+
+// ---- thresholds -------------------------------------------------------------------------------------
+// Distances in metres, curvatures in 1/m. Calibrated on hand-made strand sets (tests/test_attributes.cpp)
+// against the default head's landmarks; check them against the synthesiser's agreement rates.
+
+// Buzz cuts are clipped to a centimetre or two; the longest strands of a pixie stay well short of the
+// ~20 cm a crown strand needs to reach the ear lobes, while ear-length and longer cuts need that much.
+constexpr float kBuzzMaxArc = 0.03f;
+constexpr float kPixieMaxArc = 0.13f;
+// Percentiles: the longest 10 % of strands define the cut (layers and short nape hair are shorter), but
+// not the single longest, which may be a flyaway.
+constexpr double kLongArcPercentile = 0.90;
+constexpr double kTipPercentile = 0.10;
+
+// Scalp regions in UV (u: front hairline -1 .. nape +1; v across). Bangs grow from the front section;
+// the length is read from the sides and back so that bangs cannot pass for a short cut; the parting
+// from the top strip between the front section and the crown.
+constexpr float kFrontMaxU = -0.55f;
+constexpr float kFrontMaxAbsV = 0.55f;
+constexpr float kLengthMinU = -0.3f;
+constexpr float kTopMinU = -0.55f, kTopMaxU = 0.3f, kTopMaxAbsV = 0.75f;
+
+// Texture. Waves of amplitude A and period λ have a mean curvature of about (2/π)·A·(2π/λ)² (1 cm and
+// 8 cm: 39/m); helical curls of radius r and pitch p have r / (r² + (p/2π)²) (8 mm and 3 cm: 92/m;
+// coils of 3 mm and 8 mm: 280/m). Straight hair only bends around the skull (radius ~9 cm, so < 12/m
+// where it touches it and ~0 where it hangs).
+constexpr float kWavyMinCurvature = 20.f;
+constexpr float kCurlyMinCurvature = 70.f;
+constexpr float kKinkyMinCurvature = 190.f;
+constexpr float kRootZone = 0.02f;       // combing bends strands near the root; curls start after it
+constexpr float kMinTextureArc = 0.03f;  // shorter remainders hold less than a curl
+constexpr float kTextureStep = 0.0025f;  // resampling step: finer than a 3 mm coil's quarter turn
+constexpr std::size_t kMaxTextureStrands = 1500;  // a uniform subset is plenty for a median
+constexpr std::size_t kMaxRadiusStrands = 300;
+constexpr float kMaxCurlPeriod = 0.15f;  // longer undulations are drape, not texture
+
+// Bangs: a front strand is a bang when its tip hangs in front of the forehead: below the hairline,
+// above the mouth (longer front pieces frame the face rather than cover the forehead), within the face's
+// width and near the face plane. Bangs are present when a good share of the front section does that.
+constexpr float kBangBelowHairline = 0.01f;
+constexpr float kBangFrontDepth = 0.035f;  // tip z ≥ face_front_z − this
+constexpr float kBangWidthMargin = 0.01f;
+constexpr float kBangsMinFraction = 0.3f;
+// Kinds: side-swept tips move ≥ 2 cm one way (most of them the same way); curtain tips move ≥ 1.5 cm
+// away from the centre line on both sides; choppy tips differ in height by more than a blunt cut's
+// few millimetres of jitter.
+constexpr float kSideSweepMin = 0.02f;
+constexpr float kSideSweepConsensus = 0.8f;
+constexpr float kCurtainOutwardMin = 0.015f;
+constexpr float kChoppyMinTipSpread = 0.006f;
+
+// Parting: strands leave a parting sideways; the direction is taken over the first 1.5 cm of each
+// strand. Sideways means a lateral component above 0.35 of that direction. Without enough sideways top
+// strands, or without a clean flip of direction across one line, there is no parting; a line within
+// 1.2 cm of the centre (≈ v ± 0.12) is a centre parting.
+constexpr float kDirectionArc = 0.015f;
+constexpr float kLateralMin = 0.35f;
+constexpr float kMinLateralFraction = 0.35f;
+constexpr float kMinPartingAgreement = 0.8f;
+constexpr float kCentreBand = 0.012f;
+
+// Volume: mean offset from the scalp of the hair above the ear lobes. Hair lying on the scalp sits a
+// few millimetres off it (its own thickness and a collision margin); natural hair about 1.5–2.5 cm;
+// a voluminous or curly mass stands well off. An afro is a curly or kinky mass more than 4 cm deep.
+constexpr float kFlatMaxOffset = 0.012f;
+constexpr float kVoluminousMinOffset = 0.028f;
+constexpr float kAfroMinOffset = 0.04f;
+constexpr std::size_t kMaxVolumeStrands = 1500;
+constexpr std::size_t kVolumePointsPerStrand = 25;
+
+// ---- helpers ----------------------------------------------------------------------------------------
+
+float percentile(std::vector<float> v, double q) {
+  if (v.empty()) return 0.f;
+  const auto k = static_cast<std::ptrdiff_t>(std::lround(q * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[static_cast<std::size_t>(k)];
+}
+float median(std::vector<float> v) { return percentile(std::move(v), 0.5); }
+
+// Indices 0, s, 2s, … of at most `max_count` of n items: a uniform subset independent of any ordering
+// of the strands by region.
+std::vector<std::size_t> strided_subset(std::size_t n, std::size_t max_count) {
+  const std::size_t stride = std::max<std::size_t>(1, (n + max_count - 1) / max_count);
+  std::vector<std::size_t> idx;
+  for (std::size_t i = 0; i < n; i += stride) idx.push_back(i);
+  return idx;
+}
+
+struct VertexCloud {
+  const RowMatrix3f* V;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(V->rows()); }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*V)(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d)); }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
+};
+using VertexTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VertexCloud>, VertexCloud, 3, std::uint32_t>;
+
+// The scalp as seen by the measurement: nearest-vertex UV and offset along the vertex normal. The
+// scalp's vertex spacing (~7 mm) is far finer than the regions and offsets measured here.
+class ScalpLookup {
+ public:
+  explicit ScalpLookup(const TriMesh& scalp)
+      : V_(scalp.V), UV_(scalp.UV), N_(RowMatrix3f::Zero(scalp.V.rows(), 3)), cloud_{&V_},
+        tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+    for (Eigen::Index f = 0; f < scalp.num_faces(); ++f) {
+      const Eigen::Vector3f a = V_.row(scalp.F(f, 0)), b = V_.row(scalp.F(f, 1)), c = V_.row(scalp.F(f, 2));
+      const Eigen::Vector3f n = (b - a).cross(c - a);  // area-weighted
+      for (int k = 0; k < 3; ++k) N_.row(scalp.F(f, k)) += n.transpose();
+    }
+    N_.rowwise().normalize();
+    tree_.buildIndex();
+  }
+  std::uint32_t nearest(const Eigen::Vector3f& p) const {
+    std::uint32_t idx = 0;
+    float d2 = 0;
+    nanoflann::KNNResultSet<float, std::uint32_t> result(1);
+    result.init(&idx, &d2);
+    tree_.findNeighbors(result, p.data(), nanoflann::SearchParams());
+    return idx;
+  }
+  Eigen::Vector2f uv(std::uint32_t v) const { return UV_.row(v).transpose(); }
+  float offset(std::uint32_t v, const Eigen::Vector3f& p) const {
+    return (p - V_.row(v).transpose()).dot(N_.row(v).transpose());
+  }
+
+ private:
+  RowMatrix3f V_;
+  Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> UV_;
+  RowMatrix3f N_;
+  VertexCloud cloud_;
+  VertexTree tree_;
+};
+
+// Arc-length resampling of one strand at a fixed step (the last sample may be closer), from arc `start`.
+RowMatrix3f resample_step(const StrandView& s, float start, float step) {
+  std::vector<Eigen::Vector3f> out;
+  float walked = 0, next = start;
+  for (Eigen::Index i = 0; i + 1 < s.rows(); ++i) {
+    const Eigen::Vector3f a = s.row(i).transpose(), b = s.row(i + 1).transpose();
+    const float len = (b - a).norm();
+    while (len > 0 && next <= walked + len) {
+      out.push_back(a + (b - a) * ((next - walked) / len));
+      next += step;
+    }
+    walked += len;
+  }
+  RowMatrix3f m(static_cast<Eigen::Index>(out.size()), 3);
+  for (std::size_t i = 0; i < out.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = out[i].transpose();
+  return m;
+}
+
+// [1 2 1]/4 along the strand, ends kept: removes the corners that resampling a coarser polyline leaves
+// and high-frequency frizz, while a coil of 8 samples per turn keeps 85 % of its radius.
+RowMatrix3f smooth(const RowMatrix3f& p) {
+  RowMatrix3f q = p;
+  for (Eigen::Index i = 1; i + 1 < p.rows(); ++i) q.row(i) = 0.25f * (p.row(i - 1) + 2 * p.row(i) + p.row(i + 1));
+  return q;
+}
+
+float mean_curvature(const RowMatrix3f& p) {
+  float turning = 0, length = 0;
+  for (Eigen::Index i = 0; i + 1 < p.rows(); ++i) {
+    const Eigen::Vector3f d = (p.row(i + 1) - p.row(i)).transpose();
+    length += d.norm();
+    if (i == 0) continue;
+    const Eigen::Vector3f e = (p.row(i) - p.row(i - 1)).transpose();
+    turning += std::atan2(e.cross(d).norm(), e.dot(d));
+  }
+  return length > 0 ? turning / length : 0.f;
+}
+
+// Curl period in samples: the lag at which tangents first point most nearly opposite (half a turn of
+// a helix or half a wave), doubled. 0 when tangents never turn back (no periodic texture).
+int curl_period(const RowMatrix3f& p, int max_lag) {
+  const Eigen::Index n = p.rows() - 1;
+  RowMatrix3f t = p.bottomRows(n) - p.topRows(n);
+  t.rowwise().normalize();
+  float prev = 1.f;
+  for (int lag = 1; lag <= max_lag && lag < n; ++lag) {
+    const float c = (t.topRows(n - lag).array() * t.bottomRows(n - lag).array()).rowwise().sum().mean();
+    // A 1 cm, 8 cm wave dips to ~0.6 (J0 of twice its slope angle); drape alone never turns back.
+    if (c > prev) return prev < 0.9f ? 2 * (lag - 1) : 0;
+    prev = c;
+  }
+  return 0;
+}
+
+// Mean distance of the points from their moving average over one period: a helix's radius exactly,
+// 2/π of a wave's amplitude.
+float centreline_deviation(const RowMatrix3f& p, int period) {
+  const Eigen::Index n = p.rows(), w = period;
+  if (w < 2 || n <= w) return 0.f;
+  float total = 0;
+  Eigen::RowVector3f window = p.topRows(w).colwise().sum();
+  for (Eigen::Index i = 0; i + w < n; ++i) {
+    const Eigen::RowVector3f centre = window / static_cast<float>(w);
+    total += (p.row(i + w / 2) - centre).norm();
+    window += p.row(i + w) - p.row(i);
+  }
+  return total / static_cast<float>(n - w);
+}
+
+Texture texture_from_curvature(float k) {
+  if (k >= kKinkyMinCurvature) return Texture::Kinky;
+  if (k >= kCurlyMinCurvature) return Texture::Curly;
+  if (k >= kWavyMinCurvature) return Texture::Wavy;
+  return Texture::Straight;
+}
+
+// Heights between consecutive landmarks: a cut belongs to the landmark its tips are nearest to.
+LengthClass length_from_tips(float tip_y, const HeadLandmarks& l) {
+  const std::pair<float, LengthClass> levels[] = {{l.ear_lobe_y, LengthClass::Ear},      {l.chin_y, LengthClass::Chin},
+                                                  {l.neck_mid_y, LengthClass::Neck},     {l.shoulder_y, LengthClass::Shoulder},
+                                                  {l.armpit_y, LengthClass::Armpit},     {l.mid_back_y, LengthClass::MidBack}};
+  for (std::size_t i = 0; i + 1 < std::size(levels); ++i)
+    if (tip_y > 0.5f * (levels[i].first + levels[i + 1].first)) return levels[i].second;
+  return LengthClass::MidBack;
+}
+
+// ---- per attribute ----------------------------------------------------------------------------------
+
+struct StrandInfo {
+  Eigen::Vector2f uv;
+  float arc = 0;
+  float lowest_y = 0;
+};
+
+void measure_length(const Strands& s, const std::vector<StrandInfo>& info, const HeadLandmarks& l,
+                    AttributeMeasurement& m) {
+  std::vector<float> arcs, tips;
+  arcs.reserve(info.size());
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    arcs.push_back(info[i].arc);
+    if (info[i].uv.x() >= kLengthMinU && s.strand_size(i) > 1) tips.push_back(info[i].lowest_y);
+  }
+  m.long_arc_length = percentile(arcs, kLongArcPercentile);
+  m.tip_height = percentile(tips, kTipPercentile);
+  if (m.long_arc_length < kBuzzMaxArc) m.attributes.length = LengthClass::Buzz;
+  else if (m.long_arc_length < kPixieMaxArc || tips.empty()) m.attributes.length = LengthClass::Pixie;
+  else m.attributes.length = length_from_tips(m.tip_height, l);
+}
+
+void measure_texture(const Strands& s, const std::vector<StrandInfo>& info, AttributeMeasurement& m) {
+  std::vector<float> curvatures, radii;
+  const std::vector<std::size_t> subset = strided_subset(s.num_strands(), kMaxTextureStrands);
+  const std::size_t radius_every = std::max<std::size_t>(1, subset.size() / kMaxRadiusStrands);
+  for (std::size_t k = 0; k < subset.size(); ++k) {
+    const std::size_t i = subset[k];
+    if (info[i].arc < kRootZone + kMinTextureArc) continue;
+    // Never finer than the input: resampling between a polyline's vertices adds nothing but corners.
+    const float step = std::max(kTextureStep, info[i].arc / static_cast<float>(s.strand_size(i) - 1));
+    const RowMatrix3f p = smooth(resample_step(s.strand(i), kRootZone, step));
+    if (p.rows() < 4) continue;
+    curvatures.push_back(mean_curvature(p));
+    if (k % radius_every == 0) {
+      const int period = curl_period(p, static_cast<int>(0.5f * kMaxCurlPeriod / step));
+      if (period > 0) radii.push_back(centreline_deviation(p, period));
+    }
+  }
+  m.curvature = median(curvatures);
+  m.attributes.texture = texture_from_curvature(m.curvature);
+  m.curl_radius = m.attributes.texture == Texture::Straight ? 0.f : median(radii);
+  m.attributes.curl_radius = m.curl_radius;
+}
+
+void measure_bangs(const Strands& s, const std::vector<StrandInfo>& info, const HeadLandmarks& l, float centre_x,
+                   AttributeMeasurement& m) {
+  std::size_t front = 0;
+  std::vector<float> dx, outward, tip_y;
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    if (info[i].uv.x() > kFrontMaxU || std::abs(info[i].uv.y()) > kFrontMaxAbsV || s.strand_size(i) < 2) continue;
+    ++front;
+    const StrandView p = s.strand(i);
+    const Eigen::Vector3f root = p.row(0).transpose(), tip = p.row(p.rows() - 1).transpose();
+    const bool over_forehead = tip.y() < l.front_hairline_y - kBangBelowHairline && tip.y() > l.mouth_y &&
+                               tip.z() > l.face_front_z - kBangFrontDepth &&
+                               std::abs(tip.x() - centre_x) < l.head_half_width + kBangWidthMargin;
+    if (!over_forehead) continue;
+    dx.push_back(tip.x() - root.x());
+    const float side = root.x() - centre_x;
+    outward.push_back(side >= 0 ? dx.back() : -dx.back());
+    tip_y.push_back(tip.y());
+  }
+  m.bangs_fraction = front ? static_cast<float>(dx.size()) / static_cast<float>(front) : 0.f;
+  if (m.bangs_fraction < kBangsMinFraction) {
+    m.attributes.bangs = Bangs::None;
+    return;
+  }
+  const auto mean = [](const std::vector<float>& v) {
+    return std::accumulate(v.begin(), v.end(), 0.f) / static_cast<float>(v.size());
+  };
+  m.bangs_sweep = mean(dx);
+  m.bangs_outward = mean(outward);
+  // Interquartile range / 1.35: the std of a normal spread, unmoved by a few stray tips.
+  m.bangs_tip_spread = (percentile(tip_y, 0.75) - percentile(tip_y, 0.25)) / 1.35f;
+  const float same_way = static_cast<float>(std::count_if(dx.begin(), dx.end(), [&](float d) {
+                           return d * m.bangs_sweep > 0;
+                         })) / static_cast<float>(dx.size());
+  if (std::abs(m.bangs_sweep) >= kSideSweepMin && same_way >= kSideSweepConsensus) m.attributes.bangs = Bangs::SideSwept;
+  else if (m.bangs_outward >= kCurtainOutwardMin) m.attributes.bangs = Bangs::Curtain;
+  else if (m.bangs_tip_spread >= kChoppyMinTipSpread) m.attributes.bangs = Bangs::Choppy;
+  else m.attributes.bangs = Bangs::Blunt;
+}
+
+// Lateral (x) share of the direction in which strand i leaves its root.
+float lateral_direction(const StrandView& p) {
+  const Eigen::Vector3f root = p.row(0).transpose();
+  Eigen::Vector3f d = Eigen::Vector3f::Zero();
+  float walked = 0;
+  for (Eigen::Index k = 1; k < p.rows() && walked < kDirectionArc; ++k) {
+    walked += (p.row(k) - p.row(k - 1)).norm();
+    d = p.row(k).transpose() - root;
+  }
+  const float n = d.norm();
+  return n > 0 ? d.x() / n : 0.f;
+}
+
+void measure_parting(const Strands& s, const std::vector<StrandInfo>& info, float centre_x, AttributeMeasurement& m) {
+  std::vector<std::pair<float, int>> lateral;  // (root x, direction sign)
+  std::size_t top = 0;
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    const Eigen::Vector2f uv = info[i].uv;
+    if (uv.x() < kTopMinU || uv.x() > kTopMaxU || std::abs(uv.y()) > kTopMaxAbsV || s.strand_size(i) < 2) continue;
+    ++top;
+    const float lat = lateral_direction(s.strand(i));
+    if (std::abs(lat) >= kLateralMin) lateral.emplace_back(s.strand(i)(0, 0) - centre_x, lat > 0 ? 1 : -1);
+  }
+  m.lateral_fraction = top ? static_cast<float>(lateral.size()) / static_cast<float>(top) : 0.f;
+  m.attributes.parting = Parting::None;
+  if (m.lateral_fraction < kMinLateralFraction) return;
+  // Best split: strands left of the line (smaller x) go −x, right of it +x. Sweep the sorted roots,
+  // counting agreeing strands on both sides.
+  std::sort(lateral.begin(), lateral.end());
+  const int n = static_cast<int>(lateral.size());
+  int positive_right = static_cast<int>(std::count_if(lateral.begin(), lateral.end(), [](auto& e) { return e.second > 0; }));
+  int negative_left = 0, best = positive_right, best_k = 0;
+  for (int k = 0; k < n; ++k) {  // line between k and k+1
+    if (lateral[static_cast<std::size_t>(k)].second > 0) --positive_right;
+    else ++negative_left;
+    if (negative_left + positive_right > best) best = negative_left + positive_right, best_k = k + 1;
+  }
+  const auto x_at = [&](int k) { return lateral[static_cast<std::size_t>(std::clamp(k, 0, n - 1))].first; };
+  m.parting_x = 0.5f * (x_at(best_k - 1) + x_at(best_k));
+  m.parting_agreement = static_cast<float>(best) / static_cast<float>(n);
+  if (m.parting_agreement < kMinPartingAgreement) return;
+  // The subject faces +z, so their left is +x.
+  if (std::abs(m.parting_x) < kCentreBand) m.attributes.parting = Parting::Centre;
+  else m.attributes.parting = m.parting_x > 0 ? Parting::Left : Parting::Right;
+}
+
+void measure_volume(const Strands& s, const ScalpLookup& scalp, const HeadLandmarks& l, AttributeMeasurement& m) {
+  double total = 0;
+  std::size_t count = 0;
+  for (std::size_t i : strided_subset(s.num_strands(), kMaxVolumeStrands)) {
+    const StrandView p = s.strand(i);
+    const Eigen::Index step = std::max<Eigen::Index>(1, p.rows() / static_cast<Eigen::Index>(kVolumePointsPerStrand));
+    for (Eigen::Index k = 0; k < p.rows(); k += step) {
+      const Eigen::Vector3f q = p.row(k).transpose();
+      if (q.y() < l.ear_lobe_y) continue;
+      total += std::max(0.f, scalp.offset(scalp.nearest(q), q));  // inside the head is on it, not below it
+      ++count;
+    }
+  }
+  m.mean_offset = count ? static_cast<float>(total / static_cast<double>(count)) : 0.f;
+  m.attributes.volume = m.mean_offset < kFlatMaxOffset        ? Volume::Flat
+                        : m.mean_offset < kVoluminousMinOffset ? Volume::Normal
+                                                                : Volume::Voluminous;
+  const Texture t = m.attributes.texture;
+  m.attributes.afro = (t == Texture::Curly || t == Texture::Kinky) && m.mean_offset >= kAfroMinOffset;
+}
+
+}  // namespace
+
+AttributeMeasurement measure_hair(const Strands& strands, const Head& head, const HeadLandmarks& landmarks) {
+  if (strands.empty()) throw ShapeError("measure_attributes: the hairstyle has no strands");
+  if (!head.scalp.has_uv()) throw ShapeError("measure_attributes: " + head.source + " has a scalp without UVs");
+  const ScalpLookup scalp(head.scalp);
+  const float centre_x = 0.5f * (head.scalp.V.col(0).maxCoeff() + head.scalp.V.col(0).minCoeff());
+
+  std::vector<StrandInfo> info(strands.num_strands());
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    const StrandView p = strands.strand(i);
+    info[i].uv = scalp.uv(scalp.nearest(p.row(0).transpose()));
+    info[i].arc = strand_length(strands, i);
+    info[i].lowest_y = p.col(1).minCoeff();
+  }
+  AttributeMeasurement m;
+  measure_length(strands, info, landmarks, m);
+  measure_texture(strands, info, m);
+  measure_bangs(strands, info, landmarks, centre_x, m);
+  measure_parting(strands, info, centre_x, m);
+  measure_volume(strands, scalp, landmarks, m);
+  return m;
+}
+
+AttributeAgreement compare_attributes(const HairAttributes& expected, const HairAttributes& measured) {
+  AttributeAgreement a;
+  a.length = expected.length == measured.length;
+  a.length_within_one = std::abs(static_cast<int>(expected.length) - static_cast<int>(measured.length)) <= 1;
+  a.texture = expected.texture == measured.texture;
+  a.bangs = expected.bangs == measured.bangs;
+  a.parting = expected.parting == measured.parting;
+  a.volume = expected.volume == measured.volume;
+  a.afro = expected.afro == measured.afro;
+  return a;
+}
+
+void AgreementTally::add(const AttributeAgreement& a) {
+  ++count;
+  length += a.length;
+  length_within_one += a.length_within_one;
+  texture += a.texture;
+  bangs += a.bangs;
+  parting += a.parting;
+  volume += a.volume;
+  afro += a.afro;
+}
+
+double AgreementTally::min_rate() const {
+  if (count == 0) return 1.0;
+  return static_cast<double>(std::min({length, texture, bangs, parting, volume, afro})) / count;
+}
+
+std::string AgreementTally::report() const {
+  std::ostringstream out;
+  const std::pair<const char*, int> fields[] = {{"length", length},   {"length_within_one", length_within_one},
+                                                {"texture", texture}, {"bangs", bangs},
+                                                {"parting", parting}, {"volume", volume},
+                                                {"afro", afro}};
+  out.precision(3);
+  for (const auto& [name, n] : fields)
+    out << name << ' ' << (count ? static_cast<double>(n) / count : 1.0) << " (" << n << '/' << count << ")\n";
+  return out.str();
+}
+
+}  // namespace haar

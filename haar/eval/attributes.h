@@ -1,0 +1,79 @@
+#pragma once
+// Hairstyle attributes measured from strand geometry alone, against the head's landmarks: it checks that
+// the synthesiser grows what it was asked for, and scores whether generated hairstyles follow their
+// prompts. Nothing here assumes synthetic structure: any strand count, ragged point counts, flyaways.
+//
+// What is measured (thresholds and their reasons are in attributes.cpp):
+// - length: buzz and pixie from the long-strand arc length (short hair does not hang, so its lowest
+//   points say little); the other classes from a low percentile of the lowest points of strands rooted at
+//   the sides and back, against the landmark heights (ear lobe, chin, mid-neck, shoulder, armpit, mid-back);
+// - texture: median over strands of the mean curvature (total turning per metre) past the root zone,
+//   and the curl radius as the deviation from the strand's centreline over one curl period;
+// - bangs: the share of strands rooted at the front hairline whose tips hang in front of the forehead,
+//   and their kind from the tips: swept to one side, spread outward from the centre (curtain), uneven
+//   heights (choppy) or even (blunt);
+// - parting: the lateral direction in which strands on the top of the scalp leave their roots, and the
+//   x where it flips sign;
+// - volume: the mean offset of hair points above the ear lobes from the scalp;
+// - afro: curly or kinky hair standing far off the scalp.
+#include <string>
+
+#include "haar/data/attributes.h"
+#include "haar/geometry/head.h"
+#include "haar/geometry/landmarks.h"
+#include "haar/geometry/strands.h"
+
+namespace haar {
+
+// The raw numbers behind each call (metres, 1/m), for reports and threshold calibration.
+struct AttributeMeasurement {
+  HairAttributes attributes;
+  // length
+  float long_arc_length = 0;  // 90th percentile of strand arc length
+  float tip_height = 0;       // 10th percentile of the lowest point of side/back-rooted strands (y)
+  // texture
+  float curvature = 0;    // median over strands of total turning / arc length, past the root zone
+  float curl_radius = 0;  // median centreline deviation of the curled strands; 0 when straight
+  // bangs
+  float bangs_fraction = 0;  // share of front-rooted strands whose tips hang over the forehead
+  float bangs_sweep = 0;     // mean x displacement root -> tip of the bang strands (+x: subject's left)
+  float bangs_outward = 0;   // mean displacement away from the face's centre line
+  float bangs_tip_spread = 0;  // robust std of the bang tip heights
+  // parting
+  float lateral_fraction = 0;   // share of top strands leaving their root sideways
+  float parting_x = 0;          // x of the best-fitting parting line, relative to the head's centre
+  float parting_agreement = 0;  // share of those strands that point away from it
+  // volume
+  float mean_offset = 0;  // mean distance of hair points above the ear lobes from the scalp
+};
+
+// Throws ShapeError for an empty strand set or a head without scalp UVs.
+AttributeMeasurement measure_hair(const Strands& strands, const Head& head, const HeadLandmarks& landmarks);
+inline HairAttributes measure_attributes(const Strands& strands, const Head& head, const HeadLandmarks& landmarks) {
+  return measure_hair(strands, head, landmarks).attributes;
+}
+
+// Per-field agreement of a measured hairstyle with its expected (generated or prompted) attributes.
+struct AttributeAgreement {
+  bool length = false;
+  bool length_within_one = false;  // neighbouring classes (chin vs neck) count as near misses
+  bool texture = false;
+  bool bangs = false;
+  bool parting = false;
+  bool volume = false;
+  bool afro = false;
+};
+AttributeAgreement compare_attributes(const HairAttributes& expected, const HairAttributes& measured);
+
+// Agreement rates over many hairstyles, e.g. "measured = generated for >= 95 % per attribute".
+struct AgreementTally {
+  int count = 0;
+  int length = 0, length_within_one = 0, texture = 0, bangs = 0, parting = 0, volume = 0, afro = 0;
+  void add(const AttributeAgreement& a);
+  // Rate of the worst field among length, texture, bangs, parting, volume and afro (1 when empty).
+  double min_rate() const;
+  // One line per field: "length 0.97 (194/200)".
+  std::string report() const;
+};
+
+}  // namespace haar
