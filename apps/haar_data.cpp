@@ -22,7 +22,6 @@
 #include "haar/data/dataset.h"
 #include "haar/data/dataset_synth.h"
 #include "haar/data/import.h"
-#include "haar/data/sample_groom.h"
 #include "haar/data/synth.h"
 #include "haar/data/synth_config.h"
 #include "haar/geometry/head.h"
@@ -271,17 +270,24 @@ int main(int argc, char** argv) {
 
   HeadBuildOptions hb;
   auto* head = app.add_subcommand("head", "Build the default head OBJ (data/head/default_head.obj)");
-  head->add_option("-o,--output", out, "Output OBJ")->default_val(default_head_path().string());
+  std::string head_out = default_head_path().string();
+  head->add_option("-o,--output", head_out, "Output OBJ")->capture_default_str();
 
-  SampleGroomOptions so;
-  auto* sample = app.add_subcommand("sample", "Grow a sample hairstyle on the head");
+  std::string s_length, s_texture, s_bangs, s_parting, s_volume, sample_config = config_dir().string() + "/data/synth.yaml";
+  bool s_afro = false;
+  int s_strands = 0;
+  std::uint64_t s_index = 0;
+  auto* sample = app.add_subcommand("sample", "Grow one procedural hairstyle; attributes not given are drawn from --seed/--index");
   sample->add_option("-o,--output", out, "Output hair file")->required();
-  sample->add_option("--head", head_obj, "Head OBJ (default: the shipped head)");
-  sample->add_option("--strands", so.strands, "Number of strands")->capture_default_str()->check(CLI::Range(1, 1000000));
-  sample->add_option("--points", so.points, "Points per strand")->capture_default_str()->check(CLI::Range(2, 10000));
-  sample->add_option("--length", so.length, "Mean strand length (m)")->capture_default_str()->check(CLI::Range(0.01, 2.0));
-  sample->add_option("--wave", so.wave_amplitude, "Wave amplitude (m)")->capture_default_str()->check(CLI::Range(0.0, 0.1));
-  sample->add_option("--parting", so.parting_v, "Parting position in UV v (-1..1)")->capture_default_str()->check(CLI::Range(-1.0, 1.0));
+  sample->add_option("--config", sample_config, "Synth config (synth: and head: sections)")->capture_default_str();
+  sample->add_option("--length", s_length, "buzz pixie ear chin neck shoulder armpit mid_back");
+  sample->add_option("--texture", s_texture, "straight wavy curly kinky");
+  sample->add_option("--bangs", s_bangs, "none blunt side_swept curtain choppy");
+  sample->add_option("--parting", s_parting, "none left right centre");
+  sample->add_option("--volume", s_volume, "flat normal voluminous");
+  sample->add_flag("--afro", s_afro, "An afro (implies a tight texture and volume)");
+  sample->add_option("--strands", s_strands, "Strands (default: drawn in the config's range)")->check(CLI::Range(1, 1000000));
+  sample->add_option("--index", s_index, "Hairstyle index within the seed")->capture_default_str();
 
   int resolution = 256;
   auto* scalp = app.add_subcommand("scalp", "Rasterise the scalp UVs at resolution T and write a preview PNG");
@@ -335,7 +341,6 @@ int main(int argc, char** argv) {
 
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
-    so.seed = common.seed;
     if (*convert) {
       Strands s = read_reported(in, ro);
       if (resample) s = resample_arclength(s, resample);
@@ -347,18 +352,31 @@ int main(int argc, char** argv) {
       for (const auto& f : inputs) print_info(f, read_reported(f, ro), &sdf);
     } else if (*head) {
       const Head h = build_default_head(hb);
-      save_head_obj(out, h);
-      spdlog::info("wrote {} ({} vertices, {} faces, scalp {} faces)", out, h.mesh.num_vertices(), h.mesh.num_faces(),
+      save_head_obj(head_out, h);
+      spdlog::info("wrote {} ({} vertices, {} faces, scalp {} faces)", head_out, h.mesh.num_vertices(), h.mesh.num_faces(),
                    h.scalp.num_faces());
     } else if (*sample) {
-      const Head h = load_configured_head(head_from(head_obj));
+      ConfigReader root = ConfigReader::from_file(sample_config);
+      SynthConfig sc = read_synth_config(root.section("synth"));
+      const HeadConfig hc = read_head_config(root.section("head"));
+      root.finish();
+      if (s_strands) sc.min_strands = sc.max_strands = s_strands;
+      const Head h = load_configured_head(hc);
+      const Synthesizer synth(h, sc);
+      HairAttributes a = synth.draw_attributes(common.seed, s_index);
+      if (!s_length.empty()) a.length = length_class_from_string(s_length);
+      if (!s_texture.empty()) a.texture = texture_from_string(s_texture);
+      if (!s_bangs.empty()) a.bangs = bangs_from_string(s_bangs);
+      if (!s_parting.empty()) a.parting = parting_from_string(s_parting);
+      if (!s_volume.empty()) a.volume = volume_from_string(s_volume);
+      if (s_afro) a.afro = true;
       const auto t0 = std::chrono::steady_clock::now();
-      const HeadSdf sdf(h.mesh);
-      const Strands s = sample_groom(h, sdf, so);
+      const Strands s = synth.grow(a, common.seed, s_index);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       write_hair(out, s, wo);
-      spdlog::info("grew {} strands in {:.2f} s ({:.3f} % of points inside the head) -> {}", s.num_strands(), dt,
-                   100.0 * penetration_fraction(s, sdf), out);
+      spdlog::info("\"{}\": {} strands grown in {:.2f} s ({:.3f} % of points inside the head) -> {}",
+                   make_captions(a, common.seed, s_index, 1).front(), s.num_strands(), dt,
+                   100.0 * penetration_fraction(s, HeadSdf(h.mesh)), out);
     } else if (*scalp) {
       const Head h = load_configured_head(head_from(head_obj));
       const auto t0 = std::chrono::steady_clock::now();

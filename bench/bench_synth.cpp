@@ -108,6 +108,8 @@ int main(int argc, char** argv) {
       ++runs;
       worst = std::max(worst, s);
       const double pen = 100.0 * penetration_fraction(hair, sdf);
+      std::printf("%-8s %-44s %6zu strands  %.3f s  inside head %.3f %%\n", all[i].varied.c_str(), caption(a).c_str(),
+                  hair.num_strands(), s, pen);
       if (!sheet.empty()) {
         RenderOptions ro;
         ro.width = ro.height = size;

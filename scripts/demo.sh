@@ -7,7 +7,7 @@ scripts/install_deps.sh
 scripts/build.sh >/dev/null
 OUT=${HAAR_OUT:-out/demo}
 mkdir -p "$OUT"
-build/haar_data sample -o "$OUT/hairstyle.data" --seed "${HAAR_SEED:-0}"
+build/haar_data sample -o "$OUT/hairstyle.data" --length shoulder --texture wavy --bangs side_swept --parting left --seed "${HAAR_SEED:-3}"
 build/haar_data convert "$OUT/hairstyle.data" "$OUT/hairstyle.ply"
 build/haar_data convert "$OUT/hairstyle.data" "$OUT/hairstyle.usda"
 build/haar_render "$OUT/hairstyle.data" -o "$OUT/hairstyle.png" --views front,three_quarter,left,back --size 512

@@ -25,7 +25,7 @@ Eigen::Vector3f fringe_direction(const CombField& f, const ScalpRoot& r) {
   switch (f.bangs) {
     case Bangs::SideSwept: return {1.4f * f.sweep, -0.3f, 0.8f};
     case Bangs::Curtain: return {sx * (0.5f + 6.f * std::abs(r.p.x())), -0.3f, 0.9f};
-    default: return {2.f * r.p.x(), -0.2f, 1.f};
+    default: return {5.f * r.p.x(), -0.2f, 1.f};  // fanning out so the fringe spans the brow
   }
 }
 

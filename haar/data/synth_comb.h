@@ -21,7 +21,7 @@ struct CombField {
   float swirl = 0.4f;               // tangential share of the whorl's radial fall (sign = handedness)
   float sweep = 1.f;                // +1/-1: the side (sign of x) side-swept bangs go to
   float fringe_u = -0.5f;           // the fringe patch: u below this …
-  float fringe_half_v = 0.5f;       // … and |v| below this
+  float fringe_half_v = 0.75f;      // … and |v| below this
 };
 
 // UV v of a parting (the subject's left is +x, where v is negative).

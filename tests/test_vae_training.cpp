@@ -1,0 +1,71 @@
+// train_vae end to end on a tiny dataset: the loss drops, the model file and error report appear, and
+// the saved model reloads with the same outputs.
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "haar/core/config.h"
+#include "haar/data/dataset.h"
+#include "haar/data/synth.h"
+#include "haar/data/synth_config.h"
+#include "haar/geometry/head_config.h"
+#include "haar/train/vae_training.h"
+#include "test_util.h"
+
+namespace {
+
+// Four small synthetic hairstyles stored with their strands: three to train on, one held out.
+std::filesystem::path tiny_dataset(const std::filesystem::path& dir) {
+  const haar::Head head = haar::load_configured_head({});
+  haar::SynthConfig sc = haar::read_synth_config(haar::ConfigReader::from_string("", "defaults"));
+  sc.min_strands = sc.max_strands = 1500;
+  const haar::Synthesizer synth(head, sc);
+  haar::DatasetWriter w(dir / "tiny.h5");
+  for (int i = 0; i < 4; ++i) {
+    haar::DatasetRecord r;
+    r.attributes = synth.draw_attributes(5, static_cast<std::uint64_t>(i));
+    r.source = "tiny/" + std::to_string(i);
+    r.split = i == 3 ? haar::Split::Val : haar::Split::Train;
+    w.add(r, synth.grow(*r.attributes, 5, i));
+  }
+  w.commit();
+  return dir / "tiny.h5";
+}
+
+}  // namespace
+
+TEST_CASE("train_vae: a tiny VAE trains on a tiny dataset", "[vae][train]") {
+  const auto dir = haar::testing::test_dir("vae_training");
+  haar::ConfigReader root = haar::ConfigReader::from_string(
+      "data: {dataset: " + tiny_dataset(dir).string() + ", per_hairstyle: 300, max_val_hairstyles: 1, batch_size: 64}\n"
+      "model: {encoder: conv, decoder: mlp, encoder_width: 32, decoder_width: 64, decoder_layers: 2}\n"
+      "train: {steps: 60, lr: 3.0e-3, log_every: 10, checkpoint_every: 30, lr_schedule: {warmup: 0.9}}\n"
+      "head: {scalp_resolution: 64, cache_dir: " + (dir / "cache").string() + "}\n",
+      "tiny.yaml");
+  const haar::VaeTrainingConfig config = haar::read_vae_training_config(root);
+  REQUIRE(haar::train_vae(config, dir / "run", false, torch::kCPU, 2));
+
+  std::ifstream log(dir / "run" / "metrics.jsonl");
+  std::vector<double> losses, positions;
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (!j.contains("loss")) continue;
+    losses.push_back(j["loss"].get<double>());
+    positions.push_back(j["position"].get<double>());
+  }
+  REQUIRE(losses.size() == 6);
+  CHECK(losses.back() < 0.8 * losses.front());
+  CHECK(positions.back() < 0.2 * positions.front());
+
+  const auto report = nlohmann::json::parse(haar::testing::read_text(dir / "run" / "report.json"));
+  CHECK(report["errors_mm"]["all"]["strands"].get<int>() == 300);
+  CHECK(report["errors_mm"]["all"]["mean"].get<double>() > 0.0);
+
+  haar::StrandVAE loaded = haar::load_strand_vae(dir / "run" / "vae.safetensors");
+  torch::NoGradGuard no_grad;
+  const torch::Tensor z = torch::randn({3, 64});
+  const torch::Tensor a = loaded->decode(z);
+  haar::StrandVAE again = haar::load_strand_vae(dir / "run" / "vae.safetensors");
+  CHECK(torch::equal(a, again->decode(z)));
+  CHECK_THROWS_WITH(haar::train_vae(config, dir / "run", false, torch::kCPU, 2), Catch::Contains("--resume"));
+}
