@@ -18,10 +18,12 @@
 #include "haar/core/paths.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
+#include "haar/core/runtime.h"
 #include "haar/data/augment.h"
 #include "haar/data/dataset.h"
 #include "haar/data/dataset_synth.h"
 #include "haar/data/import.h"
+#include "haar/data/latent_store.h"
 #include "haar/data/synth.h"
 #include "haar/data/synth_config.h"
 #include "haar/geometry/head.h"
@@ -30,6 +32,7 @@
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/io/hair_io.h"
+#include "haar/models/strand_vae.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/font.h"
 #include "haar/render/image.h"
@@ -339,6 +342,18 @@ int main(int argc, char** argv) {
   sheet->add_option("-n,--count", sheet_n, "Hairstyles on the sheet")->capture_default_str()->check(CLI::Range(1, 1000));
   sheet->add_option("--head", head_flag, "Head OBJ to draw (default: the shipped head)");
 
+  std::string vae_path, enc_dataset;
+  int enc_resolution = 64;
+  bool enc_no_fp16 = false;
+  std::int64_t enc_batch = 8192;
+  auto* encode = app.add_subcommand("encode", "Latent hair maps of every hairstyle with a trained strand VAE (-> <dataset>.latents.h5)");
+  encode->add_option("dataset", enc_dataset, "Dataset (.h5)")->required();
+  encode->add_option("--vae", vae_path, "Strand VAE (vae.safetensors from train_vae)")->required();
+  encode->add_option("-r,--resolution", enc_resolution, "Hair-map resolution T")->capture_default_str()->check(CLI::Range(8, kMaxScalpResolution));
+  encode->add_option("--head", head_obj, "Head OBJ (default: the shipped head)");
+  encode->add_option("--batch", enc_batch, "Strands per encoder call")->capture_default_str()->check(CLI::Range(1, 1 << 24));
+  encode->add_flag("--no-fp16", enc_no_fp16, "Store float32 maps instead of float16");
+
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     if (*convert) {
@@ -490,6 +505,22 @@ int main(int argc, char** argv) {
       progress.done();
       w.commit();
       spdlog::info("wrote {} records ({} inputs x {} variants + inputs) to {}", w.size(), src.size(), variants, out);
+    } else if (*encode) {
+      const torch::Device device(device_name(select_device(common.device)));
+      StrandVAE vae = load_strand_vae(vae_path);
+      vae->to(device);
+      const Head h = load_configured_head(head_from(head_obj));
+      const ScalpMap scalp = load_or_build_scalp_map(h.scalp, enc_resolution, head_fingerprint(h));
+      Dataset dataset(enc_dataset);
+      dataset.set_synth_source(make_synth_source(enc_dataset));
+      EncodeOptions eo;
+      eo.threads = common.threads;
+      eo.batch = enc_batch;
+      eo.fp16 = !enc_no_fp16;
+      const EncodeReport r = encode_dataset(dataset, scalp, *vae, vae_path, eo, device);
+      spdlog::info("encoded {} hairstyles, {} strands at T={} in {:.1f} s (encoder {:.0f} strands/s) -> {}", r.hairstyles,
+                   r.strands, enc_resolution, r.total_seconds, static_cast<double>(r.strands) / std::max(r.encode_seconds, 1e-9),
+                   latent_store_path(enc_dataset).string());
     } else if (*stats) {
       const auto dp = open_dataset(in);
       const Dataset& d = *dp;

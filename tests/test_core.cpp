@@ -235,3 +235,21 @@ TEST_CASE("device selection", "[core][runtime]") {
   if (!cuda_available()) CHECK_THROWS_AS(select_device("cuda"), ConfigError);
   CHECK(set_threads(0) == hardware_threads());
 }
+
+TEST_CASE("HDF5 fp16 storage rounds to nearest, also across powers of two", "[core][hdf5]") {
+  const fs::path path = test_dir("hdf5_f16") / "h.h5";
+  const std::vector<float> in = {-0.0624952f, 0.99999f, 1.0f / 3.0f, 65504.f, 70000.f, 1e-6f, -0.f, 2.0f - 1e-4f};
+  const std::vector<float> want = {-0.0625f, 1.f, 0.333251953125f, 65504.f, INFINITY, 1.0132789611816406e-06f, -0.f, 2.f};
+  {
+    H5File f(path, H5File::Mode::Create);
+    H5WriteOptions half;
+    half.store_f16 = true;
+    f.write("x", in, {static_cast<std::int64_t>(in.size())}, half);
+    f.commit();
+  }
+  const auto out = H5File(path, H5File::Mode::Read).read<float>("x");
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    INFO(in[i]);
+    CHECK(out[i] == want[i]);
+  }
+}

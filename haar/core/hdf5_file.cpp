@@ -2,6 +2,9 @@
 
 #include <hdf5.h>
 
+#include <cmath>
+#include <cstring>
+
 #include <type_traits>
 
 #include <algorithm>
@@ -48,6 +51,26 @@ hid_t native_type(DType t) {
     case DType::U64: return H5T_NATIVE_UINT64;
     default: throw Error("hdf5: unsupported memory dtype " + dtype_name(t));
   }
+}
+
+// IEEE binary16 bits of `f`, rounded to nearest even; overflow goes to ±inf, NaN stays NaN.
+std::uint16_t float_to_half(float f) {
+  std::uint32_t x;
+  std::memcpy(&x, &f, 4);
+  const std::uint32_t sign = (x >> 16) & 0x8000u;
+  const std::uint32_t abs = x & 0x7fffffffu;
+  if (abs >= 0x7f800000u) return static_cast<std::uint16_t>(sign | 0x7c00u | (abs > 0x7f800000u ? 0x200u : 0u));
+  if (abs >= 0x477ff000u) return static_cast<std::uint16_t>(sign | 0x7c00u);  // rounds beyond 65504
+  if (abs < 0x38800000u) {  // subnormal half (or zero): scale by 2^24 and round
+    const float scaled = std::fabs(f) * 16777216.0f;
+    return static_cast<std::uint16_t>(sign | static_cast<std::uint32_t>(std::nearbyint(scaled)));
+  }
+  // Normal: rebias the exponent, then round the 13 dropped mantissa bits to nearest even. A carry out of
+  // the mantissa correctly increments the exponent because both sit in one integer.
+  std::uint32_t h = ((abs - 0x38000000u) >> 13);
+  const std::uint32_t rest = abs & 0x1fffu;
+  if (rest > 0x1000u || (rest == 0x1000u && (h & 1u))) ++h;
+  return static_cast<std::uint16_t>(sign | h);
 }
 
 // IEEE binary16 as h5py defines it, so Python reads these datasets as numpy float16.
@@ -138,6 +161,15 @@ bool H5File::has(const std::string& name) const {
   return true;
 }
 
+void H5File::move(const std::string& from, const std::string& to) {
+  if (H5Lmove(id_, from.c_str(), id_, to.c_str(), H5P_DEFAULT, H5P_DEFAULT) < 0)
+    fail("cannot rename '" + from + "' to '" + to + "'");
+}
+
+void H5File::remove(const std::string& name) {
+  if (H5Ldelete(id_, name.c_str(), H5P_DEFAULT) < 0) fail("cannot remove '" + name + "'");
+}
+
 void H5File::create_group(const std::string& name) {
   if (has(name)) return;
   Id lcpl(H5Pcreate(H5P_LINK_CREATE), H5Pclose);
@@ -192,8 +224,20 @@ void H5File::write_raw(const std::string& name, const void* data, DType mem, con
   Id file_type(half ? make_half_type() : H5Tcopy(native_type(mem)), H5Tclose);
   Id ds(H5Dcreate2(id_, name.c_str(), file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT), H5Dclose);
   if (ds < 0) fail("cannot create dataset '" + name + "'");
-  if (total > 0 && H5Dwrite(ds, native_type(mem), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
-    fail("cannot write dataset '" + name + "' (disk full?)");
+  if (total <= 0) return;
+  herr_t status;
+  if (half) {
+    // HDF5's soft float->half conversion mis-rounds values that round up to a power of two (-0.0625 - ε
+    // is stored as -0.03125), so narrowing happens here and HDF5 only copies the bits.
+    std::vector<std::uint16_t> bits(static_cast<std::size_t>(total));
+    for (std::size_t i = 0; i < bits.size(); ++i)
+      bits[i] = float_to_half(mem == DType::F32 ? static_cast<const float*>(data)[i]
+                                                : static_cast<float>(static_cast<const double*>(data)[i]));
+    status = H5Dwrite(ds, file_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, bits.data());
+  } else {
+    status = H5Dwrite(ds, native_type(mem), H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
+  }
+  if (status < 0) fail("cannot write dataset '" + name + "' (disk full?)");
 }
 
 std::int64_t H5File::open_dataset(const std::string& name) const {

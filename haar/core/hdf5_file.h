@@ -34,6 +34,10 @@ class H5File {
   bool has(const std::string& name) const;
   void create_group(const std::string& name);  // with intermediate groups
   std::vector<std::string> list(const std::string& group = "/") const;
+  // Renames a group or dataset (one link change: readers see the old or the new name, never half).
+  void move(const std::string& from, const std::string& to);
+  // Unlinks a group or dataset (its space is reused by later writes to this file).
+  void remove(const std::string& name);
 
   template <class T>
   void write(const std::string& name, const T* data, const Shape& shape, const H5WriteOptions& opts = {});

@@ -50,7 +50,7 @@ Cut bangs_cut(Bangs b, float sweep, const HeadLandmarks& l, Rng& rng) {
   c.min_length = 0.01f;
   switch (b) {
     case Bangs::Blunt: c.plane_y = l.brow_y + 0.006f + uniform(rng, 0.f, 0.002f); break;
-    case Bangs::Choppy: c.plane_y = l.brow_y + 0.012f + uniform(rng, 0.f, 0.02f); break;
+    case Bangs::Choppy: c.plane_y = l.brow_y + 0.006f + uniform(rng, 0.f, 0.004f); break;
     case Bangs::SideSwept:
       c.plane_y = l.brow_y + 0.012f + uniform(rng, 0.f, 0.004f);
       c.slope_x = -0.25f * sweep;  // longer toward the side they sweep to, still above the eye there
@@ -62,6 +62,13 @@ Cut bangs_cut(Bangs b, float sweep, const HeadLandmarks& l, Rng& rng) {
     case Bangs::None: break;
   }
   return c;
+}
+
+// Choppy bangs are cut in pieces a centimetre or so wide whose lengths differ by up to 2.5 cm, so the
+// unevenness reads piece by piece (per-strand jitter would average out to a blunt line).
+float choppy_piece(float x, std::uint64_t hairstyle_seed) {
+  const auto piece = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x / 0.012f)) + 1000);
+  return 0.025f * static_cast<float>(mix64(hairstyle_seed ^ (piece * 0x9E3779B97F4A7C15ull)) >> 40) / 16777216.f;
 }
 
 }  // namespace
@@ -119,9 +126,9 @@ struct Synthesizer::Impl {
       return c;
     }
     if (a.afro) {
-      c.centre = Eigen::Vector3f(0.f, lm.skull_top_y - 0.09f, -0.02f);
-      c.scale = Eigen::Vector3f(1.f, 1.f, 1.3f);
-      c.radius = (c.centre.y() - y) * (1.f - 0.08f * u);
+      c.centre = afro_centre(lm);
+      c.scale = Eigen::Vector3f(1.f, 1.f, kAfroDepthScale);
+      c.radius = afro_radius(a.length, lm) * (1.f - 0.08f * u);
       c.min_length = 0.02f;
       return c;
     }
@@ -204,7 +211,7 @@ struct Synthesizer::Impl {
       Cut cut = length_cut(a, rr);
       if (cs.fringe) {
         // The bangs' cutting line, keeping the length class's maximum length (a pixie's fringe is short).
-        cut.plane_y = fringe_cut.plane_y + (a.bangs == Bangs::Choppy ? 0.015f : 0.003f) * uniform(rr);
+        cut.plane_y = fringe_cut.plane_y + (a.bangs == Bangs::Choppy ? choppy_piece(r.p.x(), hs) : 0.003f * uniform(rr));
         cut.slope_x = fringe_cut.slope_x;
         cut.slope_abs_x = fringe_cut.slope_abs_x;
         cut.min_length = fringe_cut.min_length;
@@ -301,6 +308,9 @@ HairAttributes Synthesizer::draw_attributes(std::uint64_t seed, std::uint64_t in
       a.volume = Volume::Flat;
     }
     if (a.texture == Texture::Kinky && a.volume == Volume::Flat) a.volume = Volume::Normal;  // coils do not lie flat
+    // Kinky coils (1.2-2 cm a turn) need six of a strand's points per turn: past the shoulders 100 points
+    // would stretch them into loose spirals. Coils shrink up rather than hang anyway.
+    if (a.texture == Texture::Kinky && a.length > LengthClass::Shoulder) a.length = LengthClass::Shoulder;
   }
   if (a.texture != Texture::Straight) {
     const auto& r = c.curl[static_cast<std::size_t>(a.texture) - 1];

@@ -66,7 +66,9 @@ CombSample comb(const CombField& f, const ScalpRoot& r) {
   s.group = parted ? (side > 0 ? 1 : 0) : 0;
   const float front = smoothstep(-0.1f, -0.8f, r.uv.x());
   const float near_part = parted ? 1.f - smoothstep(0.f, 0.6f, std::abs(r.uv.y() - f.parting_v)) : 0.f;
-  const float out_x = parted ? side * (0.4f + 0.8f * near_part) : 0.9f * r.p.x() / 0.1f;
+  // Unparted hair is brushed straight back over the top, turning sideways only toward the sides; fanning
+  // out from the middle would comb it like a centre parting.
+  const float out_x = parted ? side * (0.4f + 0.8f * near_part) : 0.3f * r.p.x() / 0.1f;
   const Eigen::Vector3f top(out_x * (1.f + 0.5f * front), 0.5f * front - 0.4f, -0.6f - 0.6f * front);
   // Behind the crown: radially away from the whorl, with a swirl about it.
   const Eigen::Vector2f duv = r.uv - f.whorl;

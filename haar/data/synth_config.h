@@ -36,7 +36,7 @@ struct SynthConfig {
     float thickness;  // guides spread their offsets over this much more (m)
     float root_lift;  // outward share of the direction a root leaves the scalp in
   };
-  std::array<VolumeParams, 3> volume{{{0.003f, 0.004f, 0.1f}, {0.005f, 0.010f, 0.3f}, {0.010f, 0.028f, 0.8f}}};
+  std::array<VolumeParams, 3> volume{{{0.002f, 0.003f, 0.05f}, {0.006f, 0.012f, 0.3f}, {0.012f, 0.028f, 0.8f}}};
 
   // Per texture with curls (wavy, curly, kinky): curl radius range; the pitch (arc per turn) grows
   // with the radius from pitch_min at radius_min to pitch_max at radius_max.

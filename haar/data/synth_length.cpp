@@ -18,6 +18,10 @@ float length_cut_y(LengthClass c, const HeadLandmarks& l) {
   return l.skull_top_y;
 }
 
+Eigen::Vector3f afro_centre(const HeadLandmarks& l) { return {0.f, l.skull_top_y - 0.09f, -0.02f}; }
+
+float afro_radius(LengthClass c, const HeadLandmarks& l) { return afro_centre(l).y() - length_cut_y(c, l); }
+
 HeightBand length_band(LengthClass c, const HeadLandmarks& l) {
   const auto mid = [&](LengthClass a, LengthClass b) { return 0.5f * (length_cut_y(a, l) + length_cut_y(b, l)); };
   constexpr float kInf = std::numeric_limits<float>::infinity();

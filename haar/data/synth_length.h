@@ -2,6 +2,8 @@
 // Length classes against the head's landmarks. A class (other than buzz) is the height band its
 // hairstyle's lowest point falls in; the synthesiser cuts at the band's cut height, and the attribute
 // measurement reads the band back, so both use these functions. Buzz cuts are told by strand length.
+#include <Eigen/Core>
+
 #include "haar/data/attributes.h"
 #include "haar/geometry/landmarks.h"
 
@@ -20,5 +22,12 @@ struct HeightBand {
   float lo, hi;
 };
 HeightBand length_band(LengthClass c, const HeadLandmarks& l);
+
+// An afro is a rounded mass rather than hair that hangs: its length class is its size, the ellipsoid
+// about the cranium's centre (z stretched by kAfroDepthScale) that would reach down to the class's cut
+// height. The synthesiser cuts afros on it; the measurement reads the class back from the tips' extent.
+constexpr float kAfroDepthScale = 1.3f;
+Eigen::Vector3f afro_centre(const HeadLandmarks& l);
+float afro_radius(LengthClass c, const HeadLandmarks& l);
 
 }  // namespace haar

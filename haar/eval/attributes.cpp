@@ -5,10 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <sstream>
 
 #include "haar/core/error.h"
+#include "haar/data/synth_length.h"
 
 namespace haar {
 namespace {
@@ -17,10 +19,8 @@ namespace {
 // Distances in metres, curvatures in 1/m. Calibrated on hand-made strand sets (tests/test_attributes.cpp)
 // against the default head's landmarks; check them against the synthesiser's agreement rates.
 
-// Buzz cuts are clipped to a centimetre or two; the longest strands of a pixie stay well short of the
-// ~20 cm a crown strand needs to reach the ear lobes, while ear-length and longer cuts need that much.
-constexpr float kBuzzMaxArc = 0.03f;
-constexpr float kPixieMaxArc = 0.13f;
+// Length classes are the height bands of haar/data/synth_length.h (the one definition the synthesiser
+// cuts to); buzz cuts are told by their strand length (kBuzzMaxLength there), afros by their size.
 // Percentiles: the longest 10 % of strands define the cut (layers and short nape hair are shorter), but
 // not the single longest, which may be a flyaway.
 constexpr double kLongArcPercentile = 0.90;
@@ -38,9 +38,17 @@ constexpr float kTopMinU = -0.55f, kTopMaxU = 0.3f, kTopMaxAbsV = 0.75f;
 // 8 cm: 39/m); helical curls of radius r and pitch p have r / (r² + (p/2π)²) (8 mm and 3 cm: 92/m;
 // coils of 3 mm and 8 mm: 280/m). Straight hair only bends around the skull (radius ~9 cm, so < 12/m
 // where it touches it and ~0 where it hangs).
-constexpr float kWavyMinCurvature = 20.f;
-constexpr float kCurlyMinCurvature = 70.f;
-constexpr float kKinkyMinCurvature = 190.f;
+// Curvature alone mixes curl size with strand length (a polyline of fixed point count cannot hold
+// tight coils on a long strand), so the classes are told apart by the curl radius first:
+// - texture is periodic when most strands turn back on themselves within kMaxCurlPeriod; without that
+//   (straight hair, or strands shorter than one wave) only strong bending reads as wavy (straight
+//   pixies bend ≤ 30/m around the skull, wavy ones ~50/m);
+// - periodic hair below kCurlyMinCurvature is wavy (waves ≤ 45/m, curls ≥ 60/m even when stretched);
+// - curls tighter than a 5.4 mm radius (an 11 mm coil, crochet-needle size) are kinky coils.
+constexpr float kMinPeriodicFraction = 0.5f;
+constexpr float kAperiodicWavyMinCurvature = 40.f;
+constexpr float kCurlyMinCurvature = 55.f;
+constexpr float kKinkyMaxRadius = 0.0054f;
 constexpr float kRootZone = 0.02f;       // combing bends strands near the root; curls start after it
 constexpr float kMinTextureArc = 0.03f;  // shorter remainders hold less than a curl
 constexpr float kTextureStep = 0.0025f;  // resampling step: finer than a 3 mm coil's quarter turn
@@ -48,12 +56,14 @@ constexpr std::size_t kMaxTextureStrands = 1500;  // a uniform subset is plenty 
 constexpr std::size_t kMaxRadiusStrands = 300;
 constexpr float kMaxCurlPeriod = 0.15f;  // longer undulations are drape, not texture
 
-// Bangs: a front strand is a bang when its tip hangs in front of the forehead: below the hairline,
-// above the mouth (longer front pieces frame the face rather than cover the forehead), within the face's
-// width and near the face plane. Bangs are present when a good share of the front section does that.
+// Bangs: a front strand is a bang when it crosses in front of the forehead: below the hairline, above
+// the brow, within the forehead's width (hair framing the face passes outside it) and near the face
+// plane. Side-swept bangs end at the temple, so the tips alone would miss them. Bangs are present when a
+// good share of the front section does that.
 constexpr float kBangBelowHairline = 0.01f;
-constexpr float kBangFrontDepth = 0.035f;  // tip z ≥ face_front_z − this
-constexpr float kBangWidthMargin = 0.01f;
+constexpr float kBangBelowBrow = 0.005f;
+constexpr float kBangFrontDepth = 0.035f;  // z ≥ face_front_z − this
+constexpr float kForeheadHalfWidth = 0.6f;  // share of the cranium's half-width
 constexpr float kBangsMinFraction = 0.3f;
 // Kinds: side-swept tips move ≥ 2 cm one way (most of them the same way); curtain tips move ≥ 1.5 cm
 // away from the centre line on both sides; choppy tips differ in height by more than a blunt cut's
@@ -78,7 +88,8 @@ constexpr float kCentreBand = 0.012f;
 // a voluminous or curly mass stands well off. An afro is a curly or kinky mass more than 4 cm deep.
 constexpr float kFlatMaxOffset = 0.012f;
 constexpr float kVoluminousMinOffset = 0.028f;
-constexpr float kAfroMinOffset = 0.04f;
+constexpr float kAfroMinOuterOffset = 0.04f;
+constexpr double kOuterPercentile = 0.9;
 constexpr std::size_t kMaxVolumeStrands = 1500;
 constexpr std::size_t kVolumePointsPerStrand = 25;
 
@@ -218,21 +229,32 @@ float centreline_deviation(const RowMatrix3f& p, int period) {
   return total / static_cast<float>(n - w);
 }
 
-Texture texture_from_curvature(float k) {
-  if (k >= kKinkyMinCurvature) return Texture::Kinky;
-  if (k >= kCurlyMinCurvature) return Texture::Curly;
-  if (k >= kWavyMinCurvature) return Texture::Wavy;
-  return Texture::Straight;
+Texture classify_texture(const AttributeMeasurement& m) {
+  if (m.periodic_fraction < kMinPeriodicFraction)
+    return m.curvature >= kAperiodicWavyMinCurvature ? Texture::Wavy : Texture::Straight;
+  if (m.curvature < kCurlyMinCurvature) return Texture::Wavy;
+  return m.curl_radius < kKinkyMaxRadius ? Texture::Kinky : Texture::Curly;
 }
 
-// Heights between consecutive landmarks: a cut belongs to the landmark its tips are nearest to.
 LengthClass length_from_tips(float tip_y, const HeadLandmarks& l) {
-  const std::pair<float, LengthClass> levels[] = {{l.ear_lobe_y, LengthClass::Ear},      {l.chin_y, LengthClass::Chin},
-                                                  {l.neck_mid_y, LengthClass::Neck},     {l.shoulder_y, LengthClass::Shoulder},
-                                                  {l.armpit_y, LengthClass::Armpit},     {l.mid_back_y, LengthClass::MidBack}};
-  for (std::size_t i = 0; i + 1 < std::size(levels); ++i)
-    if (tip_y > 0.5f * (levels[i].first + levels[i + 1].first)) return levels[i].second;
+  for (LengthClass c : all_length_classes()) {
+    if (c == LengthClass::Buzz) continue;
+    const HeightBand b = length_band(c, l);
+    if (tip_y >= b.lo && tip_y < b.hi) return c;
+  }
   return LengthClass::MidBack;
+}
+
+// The afro class whose ellipsoid radius is nearest the measured size.
+LengthClass afro_length(float size, const HeadLandmarks& l) {
+  LengthClass best = LengthClass::Pixie;
+  float best_d = std::numeric_limits<float>::infinity();
+  for (LengthClass c : all_length_classes()) {
+    if (c == LengthClass::Buzz) continue;
+    const float d = std::abs(afro_radius(c, l) - size);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
 }
 
 // ---- per attribute ----------------------------------------------------------------------------------
@@ -243,23 +265,31 @@ struct StrandInfo {
   float lowest_y = 0;
 };
 
+// Runs after measure_volume, which decides whether the hair is an afro.
 void measure_length(const Strands& s, const std::vector<StrandInfo>& info, const HeadLandmarks& l,
                     AttributeMeasurement& m) {
-  std::vector<float> arcs, tips;
+  std::vector<float> arcs, tips, extents;
   arcs.reserve(info.size());
+  const Eigen::Vector3f centre = afro_centre(l), scale(1.f, 1.f, kAfroDepthScale);
   for (std::size_t i = 0; i < info.size(); ++i) {
     arcs.push_back(info[i].arc);
-    if (info[i].uv.x() >= kLengthMinU && s.strand_size(i) > 1) tips.push_back(info[i].lowest_y);
+    if (s.strand_size(i) < 2) continue;
+    if (info[i].uv.x() >= kLengthMinU) tips.push_back(info[i].lowest_y);
+    const StrandView p = s.strand(i);
+    extents.push_back((p.row(p.rows() - 1).transpose() - centre).cwiseProduct(scale).norm());
   }
   m.long_arc_length = percentile(arcs, kLongArcPercentile);
   m.tip_height = percentile(tips, kTipPercentile);
-  if (m.long_arc_length < kBuzzMaxArc) m.attributes.length = LengthClass::Buzz;
-  else if (m.long_arc_length < kPixieMaxArc || tips.empty()) m.attributes.length = LengthClass::Pixie;
+  m.afro_size = percentile(extents, kLongArcPercentile);
+  if (m.long_arc_length < kBuzzMaxLength) m.attributes.length = LengthClass::Buzz;
+  else if (m.attributes.afro) m.attributes.length = afro_length(m.afro_size, l);
+  else if (tips.empty()) m.attributes.length = LengthClass::Pixie;
   else m.attributes.length = length_from_tips(m.tip_height, l);
 }
 
 void measure_texture(const Strands& s, const std::vector<StrandInfo>& info, AttributeMeasurement& m) {
   std::vector<float> curvatures, radii;
+  std::size_t radius_tried = 0;
   const std::vector<std::size_t> subset = strided_subset(s.num_strands(), kMaxTextureStrands);
   const std::size_t radius_every = std::max<std::size_t>(1, subset.size() / kMaxRadiusStrands);
   for (std::size_t k = 0; k < subset.size(); ++k) {
@@ -271,13 +301,16 @@ void measure_texture(const Strands& s, const std::vector<StrandInfo>& info, Attr
     if (p.rows() < 4) continue;
     curvatures.push_back(mean_curvature(p));
     if (k % radius_every == 0) {
+      ++radius_tried;
       const int period = curl_period(p, static_cast<int>(0.5f * kMaxCurlPeriod / step));
       if (period > 0) radii.push_back(centreline_deviation(p, period));
     }
   }
   m.curvature = median(curvatures);
-  m.attributes.texture = texture_from_curvature(m.curvature);
-  m.curl_radius = m.attributes.texture == Texture::Straight ? 0.f : median(radii);
+  m.periodic_fraction = radius_tried ? static_cast<float>(radii.size()) / static_cast<float>(radius_tried) : 0.f;
+  m.curl_radius = median(radii);
+  m.attributes.texture = classify_texture(m);
+  if (m.attributes.texture == Texture::Straight) m.curl_radius = 0.f;
   m.attributes.curl_radius = m.curl_radius;
 }
 
@@ -290,9 +323,11 @@ void measure_bangs(const Strands& s, const std::vector<StrandInfo>& info, const 
     ++front;
     const StrandView p = s.strand(i);
     const Eigen::Vector3f root = p.row(0).transpose(), tip = p.row(p.rows() - 1).transpose();
-    const bool over_forehead = tip.y() < l.front_hairline_y - kBangBelowHairline && tip.y() > l.mouth_y &&
-                               tip.z() > l.face_front_z - kBangFrontDepth &&
-                               std::abs(tip.x() - centre_x) < l.head_half_width + kBangWidthMargin;
+    bool over_forehead = false;
+    for (Eigen::Index k = 1; k < p.rows() && !over_forehead; ++k)
+      over_forehead = p(k, 1) < l.front_hairline_y - kBangBelowHairline && p(k, 1) > l.brow_y - kBangBelowBrow &&
+                      p(k, 2) > l.face_front_z - kBangFrontDepth &&
+                      std::abs(p(k, 0) - centre_x) < kForeheadHalfWidth * l.head_half_width;
     if (!over_forehead) continue;
     dx.push_back(tip.x() - root.x());
     const float side = root.x() - centre_x;
@@ -369,22 +404,25 @@ void measure_parting(const Strands& s, const std::vector<StrandInfo>& info, floa
 void measure_volume(const Strands& s, const ScalpLookup& scalp, const HeadLandmarks& l, AttributeMeasurement& m) {
   double total = 0;
   std::size_t count = 0;
+  std::vector<float> offsets;
   for (std::size_t i : strided_subset(s.num_strands(), kMaxVolumeStrands)) {
     const StrandView p = s.strand(i);
     const Eigen::Index step = std::max<Eigen::Index>(1, p.rows() / static_cast<Eigen::Index>(kVolumePointsPerStrand));
     for (Eigen::Index k = 0; k < p.rows(); k += step) {
       const Eigen::Vector3f q = p.row(k).transpose();
       if (q.y() < l.ear_lobe_y) continue;
-      total += std::max(0.f, scalp.offset(scalp.nearest(q), q));  // inside the head is on it, not below it
+      offsets.push_back(std::max(0.f, scalp.offset(scalp.nearest(q), q)));  // inside the head is on it, not below it
+      total += offsets.back();
       ++count;
     }
   }
   m.mean_offset = count ? static_cast<float>(total / static_cast<double>(count)) : 0.f;
+  m.outer_offset = percentile(offsets, kOuterPercentile);
   m.attributes.volume = m.mean_offset < kFlatMaxOffset        ? Volume::Flat
                         : m.mean_offset < kVoluminousMinOffset ? Volume::Normal
                                                                 : Volume::Voluminous;
   const Texture t = m.attributes.texture;
-  m.attributes.afro = (t == Texture::Curly || t == Texture::Kinky) && m.mean_offset >= kAfroMinOffset;
+  m.attributes.afro = (t == Texture::Curly || t == Texture::Kinky) && m.outer_offset >= kAfroMinOuterOffset;
 }
 
 }  // namespace
@@ -403,11 +441,11 @@ AttributeMeasurement measure_hair(const Strands& strands, const Head& head, cons
     info[i].lowest_y = p.col(1).minCoeff();
   }
   AttributeMeasurement m;
-  measure_length(strands, info, landmarks, m);
   measure_texture(strands, info, m);
+  measure_volume(strands, scalp, landmarks, m);
+  measure_length(strands, info, landmarks, m);
   measure_bangs(strands, info, landmarks, centre_x, m);
   measure_parting(strands, info, centre_x, m);
-  measure_volume(strands, scalp, landmarks, m);
   return m;
 }
 

@@ -4,18 +4,19 @@
 // prompts. Nothing here assumes synthetic structure: any strand count, ragged point counts, flyaways.
 //
 // What is measured (thresholds and their reasons are in attributes.cpp):
-// - length: buzz and pixie from the long-strand arc length (short hair does not hang, so its lowest
-//   points say little); the other classes from a low percentile of the lowest points of strands rooted at
-//   the sides and back, against the landmark heights (ear lobe, chin, mid-neck, shoulder, armpit, mid-back);
-// - texture: median over strands of the mean curvature (total turning per metre) past the root zone,
-//   and the curl radius as the deviation from the strand's centreline over one curl period;
-// - bangs: the share of strands rooted at the front hairline whose tips hang in front of the forehead,
-//   and their kind from the tips: swept to one side, spread outward from the centre (curtain), uneven
+// - length: buzz from the long-strand arc length; the other classes from a low percentile of the lowest
+//   points of strands rooted at the sides and back, in the height bands of haar/data/synth_length.h
+//   (short hair that does not hang lands in the pixie band); an afro from the tips' extent, as the size
+//   of the rounded mass;
+// - texture: whether strands curl periodically, the curl radius (deviation from the strand's centreline
+//   over one curl period) and the median over strands of the mean curvature past the root zone;
+// - bangs: the share of strands rooted at the front hairline that cross in front of the forehead, and
+//   their kind from the tips: swept to one side, spread outward from the centre (curtain), uneven
 //   heights (choppy) or even (blunt);
 // - parting: the lateral direction in which strands on the top of the scalp leave their roots, and the
 //   x where it flips sign;
 // - volume: the mean offset of hair points above the ear lobes from the scalp;
-// - afro: curly or kinky hair standing far off the scalp.
+// - afro: curly or kinky hair whose outer layer stands far off the scalp.
 #include <string>
 
 #include "haar/data/attributes.h"
@@ -31,11 +32,13 @@ struct AttributeMeasurement {
   // length
   float long_arc_length = 0;  // 90th percentile of strand arc length
   float tip_height = 0;       // 10th percentile of the lowest point of side/back-rooted strands (y)
+  float afro_size = 0;        // 90th percentile of the tips' distance from the afro ellipsoid's centre
   // texture
   float curvature = 0;    // median over strands of total turning / arc length, past the root zone
   float curl_radius = 0;  // median centreline deviation of the curled strands; 0 when straight
+  float periodic_fraction = 0;  // share of strands whose tangents turn back within a curl period
   // bangs
-  float bangs_fraction = 0;  // share of front-rooted strands whose tips hang over the forehead
+  float bangs_fraction = 0;  // share of front-rooted strands that cross in front of the forehead
   float bangs_sweep = 0;     // mean x displacement root -> tip of the bang strands (+x: subject's left)
   float bangs_outward = 0;   // mean displacement away from the face's centre line
   float bangs_tip_spread = 0;  // robust std of the bang tip heights
@@ -45,6 +48,7 @@ struct AttributeMeasurement {
   float parting_agreement = 0;  // share of those strands that point away from it
   // volume
   float mean_offset = 0;  // mean distance of hair points above the ear lobes from the scalp
+  float outer_offset = 0;  // 90th percentile of that distance: how far the mass stands off
 };
 
 // Throws ShapeError for an empty strand set or a head without scalp UVs.
