@@ -8,6 +8,7 @@
 #include <random>
 
 #include "haar/core/error.h"
+#include "haar/data/synth_length.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_builder.h"
 
@@ -100,12 +101,11 @@ bool everywhere(float, float) { return true; }
 
 TEST_CASE("length class from where the side and back strands end", "[attributes]") {
   const HeadLandmarks& l = marks();
-  const std::pair<float, LengthClass> cases[] = {{l.ear_lobe_y, LengthClass::Ear},     {l.chin_y, LengthClass::Chin},
-                                                 {l.neck_mid_y, LengthClass::Neck},    {l.shoulder_y, LengthClass::Shoulder},
-                                                 {l.armpit_y, LengthClass::Armpit},    {l.mid_back_y, LengthClass::MidBack}};
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> jitter(-0.01f, 0.01f);
-  for (const auto& [tip, expected] : cases) {
+  for (LengthClass expected : {LengthClass::Ear, LengthClass::Chin, LengthClass::Neck, LengthClass::Shoulder,
+                               LengthClass::Armpit, LengthClass::MidBack}) {
+    const float tip = length_cut_y(expected, l);  // the synthesiser's cut height for the class
     Strands s;
     int k = 0;
     for (const Root& r : roots(side_or_back)) {
@@ -204,7 +204,7 @@ TEST_CASE("parting from the direction strands leave the top of the scalp", "[att
 
 TEST_CASE("volume from the hair's offset off the scalp, and afro", "[attributes]") {
   const HeadLandmarks& l = marks();
-  const std::pair<float, Volume> cases[] = {{0.005f, Volume::Flat}, {0.02f, Volume::Normal}, {0.045f, Volume::Voluminous}};
+  const std::pair<float, Volume> cases[] = {{0.005f, Volume::Flat}, {0.014f, Volume::Normal}, {0.03f, Volume::Voluminous}};
   for (const auto& [mean_offset, expected] : cases) {
     Strands s;
     for (const Root& r : roots(everywhere)) s.add_strand(polyline({r.p, r.p + 2 * mean_offset * r.n}, 20));

@@ -18,7 +18,7 @@ TEST_CASE("measured attributes of synthetic hairstyles match their labels", "[sy
   const haar::HeadLandmarks landmarks = haar::head_landmarks(head);
   haar::AgreementTally tally;
   std::string misses;
-  constexpr int kCount = 80;
+  constexpr int kCount = 120;
   for (int i = 0; i < kCount; ++i) {
     const haar::HairAttributes drawn = synth.draw_attributes(11, static_cast<std::uint64_t>(i));
     const haar::HairAttributes measured = haar::measure_attributes(synth.grow(drawn, 11, i), head, landmarks);

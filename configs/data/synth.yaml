@@ -19,9 +19,9 @@ synth:
   friction: 0.35            # share of the downhill pull still acting where hair lies on the head
   comb_rate: 40             # how hard the combing field steers hair lying on the head (per metre, fading over 12 cm)
   volume:                   # the hair shell per volume class
-    flat: {clearance: 0.003, thickness: 0.004, root_lift: 0.1}        # clearance: nearest offset from the head (m);
-    normal: {clearance: 0.005, thickness: 0.010, root_lift: 0.3}      # thickness: guides spread their offsets over this much more;
-    voluminous: {clearance: 0.010, thickness: 0.028, root_lift: 0.8}  # root_lift: outward share of the root direction
+    flat: {clearance: 0.002, thickness: 0.003, root_lift: 0.05}       # clearance: nearest offset from the head (m);
+    normal: {clearance: 0.006, thickness: 0.012, root_lift: 0.3}      # thickness: guides spread their offsets over this much more;
+    voluminous: {clearance: 0.012, thickness: 0.028, root_lift: 0.8}  # root_lift: outward share of the root direction
   curl:                     # per curled texture: curl radius range (m; drawn per hairstyle as its curl size)
     wavy: {radius_min: 0.006, radius_max: 0.012, pitch_min: 0.07, pitch_max: 0.11}     # pitch: arc per turn (m),
     curly: {radius_min: 0.007, radius_max: 0.013, pitch_min: 0.03, pitch_max: 0.05}    # from pitch_min at radius_min

@@ -3,7 +3,7 @@
 data:
   dataset: out/data/synth_train.h5   # made by scripts/make_dataset.sh (haar_data synth)
   per_hairstyle: 400                 # strands drawn per hairstyle
-  max_train_hairstyles: 0            # 0 = all training hairstyles
+  max_train_hairstyles: 400          # 0 = all training hairstyles
   max_val_hairstyles: 40             # validation hairstyles (the dataset's val split)
   batch_size: 256
 model:

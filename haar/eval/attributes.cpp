@@ -57,21 +57,23 @@ constexpr std::size_t kMaxRadiusStrands = 300;
 constexpr float kMaxCurlPeriod = 0.15f;  // longer undulations are drape, not texture
 
 // Bangs: a front strand is a bang when it crosses in front of the forehead: below the hairline, above
-// the brow, within the forehead's width (hair framing the face passes outside it) and near the face
-// plane. Side-swept bangs end at the temple, so the tips alone would miss them. Bangs are present when a
+// the brow, within the forehead's width (hair framing the face passes outside it), near the face plane
+// and in front of its root (hair combed back goes behind it). Side-swept bangs end at the temple, so the tips alone would miss them. Bangs are present when a
 // good share of the front section does that.
 constexpr float kBangBelowHairline = 0.01f;
 constexpr float kBangBelowBrow = 0.005f;
 constexpr float kBangFrontDepth = 0.035f;  // z ≥ face_front_z − this
 constexpr float kForeheadHalfWidth = 0.6f;  // share of the cranium's half-width
-constexpr float kBangsMinFraction = 0.3f;
+// Hair without bangs sends < 1 % of the front section there; side-swept bangs ≥ 10 % (most of the
+// section sweeps past the forehead's edge).
+constexpr float kBangsMinFraction = 0.08f;
 // Kinds: side-swept tips move ≥ 2 cm one way (most of them the same way); curtain tips move ≥ 1.5 cm
 // away from the centre line on both sides; choppy tips differ in height by more than a blunt cut's
-// few millimetres of jitter.
+// few millimetres of jitter (curls blur both, so the two overlap a little).
 constexpr float kSideSweepMin = 0.02f;
 constexpr float kSideSweepConsensus = 0.8f;
 constexpr float kCurtainOutwardMin = 0.015f;
-constexpr float kChoppyMinTipSpread = 0.006f;
+constexpr float kChoppyMinTipSpread = 0.0045f;
 
 // Parting: strands leave a parting sideways; the direction is taken over the first 1.5 cm of each
 // strand. Sideways means a lateral component above 0.35 of that direction. Without enough sideways top
@@ -84,11 +86,12 @@ constexpr float kMinPartingAgreement = 0.8f;
 constexpr float kCentreBand = 0.012f;
 
 // Volume: mean offset from the scalp of the hair above the ear lobes. Hair lying on the scalp sits a
-// few millimetres off it (its own thickness and a collision margin); natural hair about 1.5–2.5 cm;
-// a voluminous or curly mass stands well off. An afro is a curly or kinky mass more than 4 cm deep.
-constexpr float kFlatMaxOffset = 0.012f;
-constexpr float kVoluminousMinOffset = 0.028f;
-constexpr float kAfroMinOuterOffset = 0.04f;
+// few millimetres off it (its own thickness and a collision margin, up to 1 cm with curls); natural hair
+// 1–1.7 cm; a voluminous mass 2–3 cm. An afro is a curly or kinky mass whose outer layer stands more
+// than 5 cm off (voluminous curls reach < 4.7 cm).
+constexpr float kFlatMaxOffset = 0.0104f;
+constexpr float kVoluminousMinOffset = 0.018f;
+constexpr float kAfroMinOuterOffset = 0.05f;
 constexpr double kOuterPercentile = 0.9;
 constexpr std::size_t kMaxVolumeStrands = 1500;
 constexpr std::size_t kVolumePointsPerStrand = 25;
@@ -326,7 +329,7 @@ void measure_bangs(const Strands& s, const std::vector<StrandInfo>& info, const 
     bool over_forehead = false;
     for (Eigen::Index k = 1; k < p.rows() && !over_forehead; ++k)
       over_forehead = p(k, 1) < l.front_hairline_y - kBangBelowHairline && p(k, 1) > l.brow_y - kBangBelowBrow &&
-                      p(k, 2) > l.face_front_z - kBangFrontDepth &&
+                      p(k, 2) > std::max(root.z(), l.face_front_z - kBangFrontDepth) &&
                       std::abs(p(k, 0) - centre_x) < kForeheadHalfWidth * l.head_half_width;
     if (!over_forehead) continue;
     dx.push_back(tip.x() - root.x());

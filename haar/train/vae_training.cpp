@@ -84,10 +84,13 @@ Image preview_image(StrandVAEImpl& vae, const StrandPool& pool, torch::Device de
   const torch::Tensor idx = torch::linspace(0, static_cast<double>(pool.size() - 1), n).to(torch::kLong);
   const torch::Tensor x = pool.strands.index_select(0, idx);
   const torch::Tensor y = vae.decode(vae.encode(x.to(device)).first).cpu();
+  // Side by side without overlap: one slot per strand as wide as the widest original.
+  const torch::Tensor xs = x.select(2, 0);
+  const double spacing = 1.1 * (std::get<0>(xs.max(1)) - std::get<0>(xs.min(1))).max().item<double>() + 0.01;
   const auto layout = [&](const torch::Tensor& s) {
     // Local frame: n (z) is the scalp normal; show it as "up", strands spaced along x.
     torch::Tensor w = torch::stack({s.select(2, 0), s.select(2, 2), s.select(2, 1)}, 2).contiguous();
-    w.select(2, 0) += torch::arange(n, torch::kFloat).unsqueeze(1) * 0.08;
+    w.select(2, 0) += torch::arange(n, torch::kFloat).unsqueeze(1) * spacing;
     Strands out;
     for (std::int64_t i = 0; i < n; ++i) out.add_strand(w[i].data_ptr<float>(), static_cast<std::size_t>(w.size(1)));
     return out;
