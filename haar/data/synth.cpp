@@ -65,10 +65,12 @@ Cut bangs_cut(Bangs b, float sweep, const HeadLandmarks& l, Rng& rng) {
 }
 
 // Choppy bangs are cut in pieces a centimetre or so wide whose lengths differ by up to 2.5 cm, so the
-// unevenness reads piece by piece (per-strand jitter would average out to a blunt line).
+// unevenness reads piece by piece (per-strand jitter would average out to a blunt line). Neighbouring
+// pieces alternate between short and long, so no draw can come out nearly even.
 float choppy_piece(float x, std::uint64_t hairstyle_seed) {
   const auto piece = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x / 0.012f)) + 1000);
-  return 0.025f * static_cast<float>(mix64(hairstyle_seed ^ (piece * 0x9E3779B97F4A7C15ull)) >> 40) / 16777216.f;
+  const float u = static_cast<float>(mix64(hairstyle_seed ^ (piece * 0x9E3779B97F4A7C15ull)) >> 40) / 16777216.f;
+  return 0.025f * ((piece % 2 ? 0.6f : 0.f) + 0.4f * u);
 }
 
 }  // namespace

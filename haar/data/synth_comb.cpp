@@ -68,8 +68,11 @@ CombSample comb(const CombField& f, const ScalpRoot& r) {
   const float near_part = parted ? 1.f - smoothstep(0.f, 0.6f, std::abs(r.uv.y() - f.parting_v)) : 0.f;
   // Unparted hair is brushed straight back over the top, turning sideways only toward the sides; fanning
   // out from the middle would comb it like a centre parting.
-  const float out_x = parted ? side * (0.4f + 0.8f * near_part) : 0.3f * r.p.x() / 0.1f;
-  const Eigen::Vector3f top(out_x * (1.f + 0.5f * front), 0.5f * front - 0.4f, -0.6f - 0.6f * front);
+  // Nor is it pulled down: on the curved top "down" projects onto the scalp as "sideways", which is
+  // again what a parting looks like.
+  const Eigen::Vector3f top = parted ? Eigen::Vector3f(side * (0.4f + 0.8f * near_part) * (1.f + 0.5f * front),
+                                                       0.5f * front - 0.4f, -0.6f - 0.6f * front)
+                                     : Eigen::Vector3f(0.15f * r.p.x() / 0.1f, 0.3f * front, -1.f - 0.6f * front);
   // Behind the crown: radially away from the whorl, with a swirl about it.
   const Eigen::Vector2f duv = r.uv - f.whorl;
   const float back = smoothstep(f.whorl.x() - 0.05f, f.whorl.x() + 0.25f, r.uv.x());  // only behind it

@@ -87,10 +87,10 @@ constexpr float kCentreBand = 0.012f;
 
 // Volume: mean offset from the scalp of the hair above the ear lobes. Hair lying on the scalp sits a
 // few millimetres off it (its own thickness and a collision margin, up to 1 cm with curls); natural hair
-// 1–1.7 cm; a voluminous mass 2–3 cm. An afro is a curly or kinky mass whose outer layer stands more
+// 1–1.9 cm (short normal cuts sit near 1.1 cm, next to the fullest flat ones); a voluminous mass 2–3 cm. An afro is a curly or kinky mass whose outer layer stands more
 // than 5 cm off (voluminous curls reach < 4.7 cm).
 constexpr float kFlatMaxOffset = 0.0104f;
-constexpr float kVoluminousMinOffset = 0.018f;
+constexpr float kVoluminousMinOffset = 0.0192f;
 constexpr float kAfroMinOuterOffset = 0.05f;
 constexpr double kOuterPercentile = 0.9;
 constexpr std::size_t kMaxVolumeStrands = 1500;
@@ -151,6 +151,7 @@ class ScalpLookup {
     return idx;
   }
   Eigen::Vector2f uv(std::uint32_t v) const { return UV_.row(v).transpose(); }
+  Eigen::Vector3f normal(std::uint32_t v) const { return N_.row(v).transpose(); }
   float offset(std::uint32_t v, const Eigen::Vector3f& p) const {
     return (p - V_.row(v).transpose()).dot(N_.row(v).transpose());
   }
@@ -264,6 +265,7 @@ LengthClass afro_length(float size, const HeadLandmarks& l) {
 
 struct StrandInfo {
   Eigen::Vector2f uv;
+  Eigen::Vector3f normal;  // scalp normal at the root
   float arc = 0;
   float lowest_y = 0;
 };
@@ -358,8 +360,10 @@ void measure_bangs(const Strands& s, const std::vector<StrandInfo>& info, const 
   else m.attributes.bangs = Bangs::Blunt;
 }
 
-// Lateral (x) share of the direction in which strand i leaves its root.
-float lateral_direction(const StrandView& p) {
+// Lateral (x) share of the direction in which strand i leaves its root, along the scalp: the part
+// along the normal is how far the hair stands off (volume), and on the curved top it points sideways
+// by itself, which would read every voluminous hairstyle as parted.
+float lateral_direction(const StrandView& p, const Eigen::Vector3f& normal) {
   const Eigen::Vector3f root = p.row(0).transpose();
   Eigen::Vector3f d = Eigen::Vector3f::Zero();
   float walked = 0;
@@ -367,6 +371,7 @@ float lateral_direction(const StrandView& p) {
     walked += (p.row(k) - p.row(k - 1)).norm();
     d = p.row(k).transpose() - root;
   }
+  d -= d.dot(normal) * normal;
   const float n = d.norm();
   return n > 0 ? d.x() / n : 0.f;
 }
@@ -378,7 +383,7 @@ void measure_parting(const Strands& s, const std::vector<StrandInfo>& info, floa
     const Eigen::Vector2f uv = info[i].uv;
     if (uv.x() < kTopMinU || uv.x() > kTopMaxU || std::abs(uv.y()) > kTopMaxAbsV || s.strand_size(i) < 2) continue;
     ++top;
-    const float lat = lateral_direction(s.strand(i));
+    const float lat = lateral_direction(s.strand(i), info[i].normal);
     if (std::abs(lat) >= kLateralMin) lateral.emplace_back(s.strand(i)(0, 0) - centre_x, lat > 0 ? 1 : -1);
   }
   m.lateral_fraction = top ? static_cast<float>(lateral.size()) / static_cast<float>(top) : 0.f;
@@ -439,7 +444,9 @@ AttributeMeasurement measure_hair(const Strands& strands, const Head& head, cons
   std::vector<StrandInfo> info(strands.num_strands());
   for (std::size_t i = 0; i < info.size(); ++i) {
     const StrandView p = strands.strand(i);
-    info[i].uv = scalp.uv(scalp.nearest(p.row(0).transpose()));
+    const std::uint32_t v = scalp.nearest(p.row(0).transpose());
+    info[i].uv = scalp.uv(v);
+    info[i].normal = scalp.normal(v);
     info[i].arc = strand_length(strands, i);
     info[i].lowest_y = p.col(1).minCoeff();
   }
