@@ -18,11 +18,11 @@ model:
 loss:
   position: 1.0
   direction: 0.05
-  curvature: 0.05
+  curvature: 0.001
   kl: 1.0e-5
   kl_warmup: 1000
 train:
-  steps: 6000
+  steps: 8000
   grad_accumulation: 1
   lr: 1.0e-3
   beta1: 0.9
@@ -31,7 +31,7 @@ train:
   weight_decay: 1.0e-4
   grad_clip: 1.0
   lr_schedule:
-    inv_gamma: 3000.0
+    inv_gamma: 4000.0
     power: 1.0
     warmup: 0.99
     min_lr: 0.0
