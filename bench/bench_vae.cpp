@@ -28,6 +28,33 @@ double decode_rate(StrandVAE& vae, std::int64_t strands, std::int64_t chunk) {
   return static_cast<double>(strands) / seconds_since(t0);
 }
 
+// Trains conv + `decoder` for `steps` AdamW steps on the same batches, then returns the mean point error
+// (mm) of decode(μ) on `val`: an equal-budget accuracy comparison of the decoders.
+double quick_train_error(const std::string& decoder, const torch::Tensor& train, const torch::Tensor& val, int steps,
+                         int batch) {
+  torch::manual_seed(1);
+  StrandVAEOptions o;
+  o.decoder = decoder;
+  StrandVAE vae(o);
+  torch::optim::AdamW opt(vae->parameters(), torch::optim::AdamWOptions(1e-3).weight_decay(1e-4));
+  StrandLossWeights w;
+  w.curvature = 0.001;
+  w.direction = 0.05;
+  vae->train();
+  for (int step = 0; step < steps; ++step) {
+    torch::manual_seed(1000 + step);
+    const torch::Tensor x = train.index_select(0, torch::randint(train.size(0), {batch}, torch::kLong));
+    opt.zero_grad();
+    const auto out = vae->forward(x, true);
+    strand_vae_loss(out.recon * o.input_scale, x * o.input_scale, out.mu, out.logvar, w, step).at("loss").backward();
+    torch::nn::utils::clip_grad_norm_(vae->parameters(), 1.0);
+    opt.step();
+  }
+  torch::NoGradGuard no_grad;
+  vae->eval();
+  return (vae->decode(vae->encode(val).first) - val).norm(2, 2).slice(1, 1).mean().item<double>() * 1000.0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -35,12 +62,16 @@ int main(int argc, char** argv) {
   CommonOptions common;
   add_common_options(app, common);
   std::int64_t strands = 100000, chunk = 8192, siren_strands = 5000;
-  int batch = 256, steps = 20;
+  int batch = 256, steps = 20, compare_steps = 0;
+  std::string pool_dir;
   app.add_option("--strands", strands, "Strands decoded by the MLP decoder")->capture_default_str();
   app.add_option("--siren-strands", siren_strands, "Strands decoded by the SIREN (slow; rate extrapolates)")->capture_default_str();
   app.add_option("--chunk", chunk, "Decoding batch")->capture_default_str();
   app.add_option("--batch", batch, "Training batch")->capture_default_str();
   app.add_option("--steps", steps, "Timed training steps")->capture_default_str();
+  app.add_option("--compare-pool", pool_dir, "Run dir of train_vae (pool_train.pt, pool_val.pt): also train conv+mlp and "
+                                            "conv+siren for --compare-steps on the same batches and compare held-out error");
+  app.add_option("--compare-steps", compare_steps, "Training steps of the accuracy comparison")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     torch::manual_seed(0);
@@ -71,6 +102,16 @@ int main(int argc, char** argv) {
     std::printf("{\"bench\":\"vae\",\"threads\":%d,\"decode_mlp_strands_per_s\":%.0f,\"decode_siren_strands_per_s\":%.0f,"
                 "\"train_step_ms\":%.2f,\"torch\":\"%s\"}\n",
                 torch::get_num_threads(), r_mlp, r_siren, 1000.0 * per_step, torch_version().c_str());
+    if (!pool_dir.empty() && compare_steps > 0) {
+      std::vector<torch::Tensor> tr, va;
+      torch::load(tr, pool_dir + "/pool_train.pt");
+      torch::load(va, pool_dir + "/pool_val.pt");
+      const torch::Tensor val = va.at(0).index_select(0, torch::linspace(0, va.at(0).size(0) - 1, 2000).to(torch::kLong));
+      const double e_mlp = quick_train_error("mlp", tr.at(0), val, compare_steps, 64);
+      const double e_siren = quick_train_error("siren", tr.at(0), val, compare_steps, 64);
+      std::printf("equal budget (%d steps, batch 64): held-out mean error mlp %.3f mm, siren %.3f mm, mlp/siren %.2f\n",
+                  compare_steps, e_mlp, e_siren, e_mlp / e_siren);
+    }
     return 0;
   });
 }

@@ -17,9 +17,9 @@ model:
   input_scale: 10.0
 loss:
   position: 1.0
-  direction: 0.05
+  direction: 0.5
   curvature: 0.001
-  kl: 1.0e-5
+  kl: 1.0e-7
   kl_warmup: 1000
 train:
   steps: 8000
