@@ -22,6 +22,10 @@ Progress::~Progress() {
 
 void Progress::tick(std::int64_t n) { set(current_ + n); }
 
+void Progress::resume_at(std::int64_t current) {
+  current_ = base_ = std::min(current, total_ > 0 ? total_ : current);
+}
+
 void Progress::set(std::int64_t current) {
   current_ = std::min(current, total_ > 0 ? total_ : current);
   maybe_draw(false);
@@ -38,7 +42,8 @@ std::string Progress::format_duration(double s) {
 
 std::string Progress::render_line(double elapsed) const {
   const double frac = total_ > 0 ? double(current_) / double(total_) : 0.0;
-  const double rate = elapsed > 0 ? double(current_) / elapsed : 0.0;
+  // Work done before the first update (a resumed run) does not count toward the rate.
+  const double rate = elapsed > 0 ? double(current_ - base_) / elapsed : 0.0;
   const double eta = rate > 0 ? double(total_ - current_) / rate : -1.0;
   constexpr int kWidth = 24;
   const int filled = static_cast<int>(frac * kWidth + 1e-9);

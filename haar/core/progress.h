@@ -14,6 +14,8 @@ class Progress {
 
   void tick(std::int64_t n = 1);
   void set(std::int64_t current);
+  // Starts from `current` already done (a resumed job): the rate and ETA count only the work from here.
+  void resume_at(std::int64_t current);
   // Extra text shown after the bar, e.g. "loss 0.0123".
   void set_postfix(std::string text) { postfix_ = std::move(text); }
   void done();
@@ -27,7 +29,7 @@ class Progress {
   void maybe_draw(bool force);
 
   std::string label_, postfix_;
-  std::int64_t total_, current_ = 0;
+  std::int64_t total_, current_ = 0, base_ = 0;
   double log_interval_s_;
   bool tty_, finished_ = false;
   std::chrono::steady_clock::time_point start_, last_draw_;

@@ -290,7 +290,7 @@ void Trainer::run_hook(const HookFn& hook, const char* what) {
 bool Trainer::run(const LossFn& loss) {
   StopSignals signals;
   Progress progress("train", config_.steps);
-  progress.set(step_);
+  progress.resume_at(step_);
   std::map<std::string, double> window;
   std::int64_t in_window = 0;
   while (step_ < config_.steps) {
