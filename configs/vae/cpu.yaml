@@ -22,7 +22,7 @@ loss:
   kl: 1.0e-7
   kl_warmup: 1000
 train:
-  steps: 8000
+  steps: 16000
   grad_accumulation: 1
   lr: 1.0e-3
   beta1: 0.9
