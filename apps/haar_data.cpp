@@ -354,6 +354,15 @@ int main(int argc, char** argv) {
   encode->add_option("--batch", enc_batch, "Strands per encoder call")->capture_default_str()->check(CLI::Range(1, 1 << 24));
   encode->add_flag("--no-fp16", enc_no_fp16, "Store float32 maps instead of float16");
 
+  std::string dec_store;
+  std::size_t dec_index = 0;
+  auto* decode = app.add_subcommand("decode", "Decode one latent hair map (from haar_data encode) back into strands on the head");
+  decode->add_option("latents", dec_store, "Latent store (<dataset>.latents.h5)")->required();
+  decode->add_option("-i,--index", dec_index, "Record index")->capture_default_str();
+  decode->add_option("--vae", vae_path, "Strand VAE (default: the one the store was encoded with)");
+  decode->add_option("-o,--output", out, "Output hair file")->required();
+  decode->add_option("--head", head_obj, "Head OBJ (default: the shipped head)");
+
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     if (*convert) {
@@ -521,6 +530,16 @@ int main(int argc, char** argv) {
       spdlog::info("encoded {} hairstyles, {} strands at T={} in {:.1f} s (encoder {:.0f} strands/s) -> {}", r.hairstyles,
                    r.strands, enc_resolution, r.total_seconds, static_cast<double>(r.strands) / std::max(r.encode_seconds, 1e-9),
                    latent_store_path(enc_dataset).string());
+    } else if (*decode) {
+      const torch::Device device(device_name(select_device(common.device)));
+      const LatentStore store(dec_store);
+      StrandVAE vae = load_strand_vae(vae_path.empty() ? store.vae_file() : vae_path);
+      vae->to(device);
+      const Head h = load_configured_head(head_from(head_obj));
+      const ScalpMap scalp = load_or_build_scalp_map(h.scalp, store.T(), head_fingerprint(h));
+      const Strands s = decode_latent_map(*vae, scalp, store.map(dec_index), device);
+      write_hair(out, s, wo);
+      spdlog::info("decoded record {}: {} strands -> {}", dec_index, s.num_strands(), out);
     } else if (*stats) {
       const auto dp = open_dataset(in);
       const Dataset& d = *dp;
