@@ -1,7 +1,6 @@
 #include "haar/eval/attributes.h"
 
 #include <Eigen/Geometry>
-#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -11,6 +10,7 @@
 
 #include "haar/core/error.h"
 #include "haar/data/synth_length.h"
+#include "haar/geometry/point_cloud.h"
 
 namespace haar {
 namespace {
@@ -115,24 +115,12 @@ std::vector<std::size_t> strided_subset(std::size_t n, std::size_t max_count) {
   return idx;
 }
 
-struct VertexCloud {
-  const RowMatrix3f* V;
-  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(V->rows()); }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*V)(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d)); }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const {
-    return false;
-  }
-};
-using VertexTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VertexCloud>, VertexCloud, 3, std::uint32_t>;
-
 // The scalp as seen by the measurement: nearest-vertex UV and offset along the vertex normal. The
 // scalp's vertex spacing (~7 mm) is far finer than the regions and offsets measured here.
 class ScalpLookup {
  public:
   explicit ScalpLookup(const TriMesh& scalp)
-      : V_(scalp.V), UV_(scalp.UV), N_(RowMatrix3f::Zero(scalp.V.rows(), 3)), cloud_{&V_},
+      : V_(scalp.V), UV_(scalp.UV), N_(RowMatrix3f::Zero(scalp.V.rows(), 3)), cloud_{V_.data(), static_cast<std::size_t>(V_.rows())},
         tree_(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
     for (Eigen::Index f = 0; f < scalp.num_faces(); ++f) {
       const Eigen::Vector3f a = V_.row(scalp.F(f, 0)), b = V_.row(scalp.F(f, 1)), c = V_.row(scalp.F(f, 2));
@@ -160,8 +148,8 @@ class ScalpLookup {
   RowMatrix3f V_;
   Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> UV_;
   RowMatrix3f N_;
-  VertexCloud cloud_;
-  VertexTree tree_;
+  XyzCloud cloud_;
+  XyzTree tree_;
 };
 
 // Arc-length resampling of one strand at a fixed step (the last sample may be closer), from arc `start`.

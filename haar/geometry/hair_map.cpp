@@ -2,27 +2,13 @@
 
 #include <algorithm>
 #include <limits>
-#include <nanoflann.hpp>
 #include <string>
 
 #include "haar/core/error.h"
+#include "haar/geometry/point_cloud.h"
 
 namespace haar {
 namespace {
-
-// nanoflann dataset adaptor over a flat xyz array of strand roots.
-struct RootCloud {
-  std::vector<float> xyz;
-  std::size_t kdtree_get_point_count() const { return xyz.size() / 3; }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return xyz[3 * i + d]; }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox&) const {
-    return false;
-  }
-};
-
-using RootTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, RootCloud>, RootCloud, 3, std::uint32_t>;
 
 // K = 1 result set that breaks distance ties towards the lowest index, so the answer does not depend
 // on the tree layout. worstDist() is widened slightly because nanoflann prunes with an incrementally
@@ -104,13 +90,13 @@ HairMap build_hair_map(const ScalpMap& scalp, const Strands& strands) {
   require_uniform(strands, "build_hair_map");
   if (strands.num_strands() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
     throw ShapeError("build_hair_map: too many strands (" + std::to_string(strands.num_strands()) + ")");
-  RootCloud cloud;
-  cloud.xyz.resize(3 * strands.num_strands());
+  std::vector<float> roots(3 * strands.num_strands());
   for (std::size_t s = 0; s < strands.num_strands(); ++s) {
     const auto root = strands.strand(s).row(0);
-    for (int d = 0; d < 3; ++d) cloud.xyz[3 * s + static_cast<std::size_t>(d)] = root(d);
+    for (int d = 0; d < 3; ++d) roots[3 * s + static_cast<std::size_t>(d)] = root(d);
   }
-  const RootTree tree(3, cloud);
+  const XyzCloud cloud{roots.data(), strands.num_strands()};
+  const XyzTree tree(3, cloud);
 
   HairMap hair;
   hair.T = scalp.T;
