@@ -1,0 +1,297 @@
+#include "haar/models/unet.h"
+
+#include <cmath>
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+
+namespace haar {
+namespace {
+
+namespace nn = torch::nn;
+
+nn::GroupNorm group_norm(int channels, double eps = 1e-5) { return nn::GroupNorm(nn::GroupNormOptions(32, channels).eps(eps)); }
+
+nn::Conv2d conv(int in, int out, int k, int stride = 1) {
+  return nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2));
+}
+
+template <class M>
+void zero_parameters(M& m) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : m->parameters()) p.zero_();
+}
+
+// Keys: in_layers.{0: GN, 2: conv}, emb_layers.1, out_layers.{0: GN, 3: conv (zero-init)}, skip_connection.
+struct ResBlockImpl : nn::Module {
+  ResBlockImpl(int in, int out, int emb_dim) {
+    in_layers = register_module("in_layers", nn::Sequential(group_norm(in), nn::SiLU(), conv(in, out, 3)));
+    emb_layers = register_module("emb_layers", nn::Sequential(nn::SiLU(), nn::Linear(emb_dim, out)));
+    auto last = conv(out, out, 3);
+    zero_parameters(last);
+    out_layers = register_module("out_layers", nn::Sequential(group_norm(out), nn::SiLU(), nn::Dropout(0.0), last));
+    if (in != out) skip = register_module("skip_connection", conv(in, out, 1));
+  }
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& emb) {
+    torch::Tensor h = in_layers->forward(x) + emb_layers->forward(emb).unsqueeze(-1).unsqueeze(-1);
+    return (skip ? skip->forward(x) : x) + out_layers->forward(h);
+  }
+  nn::Sequential in_layers{nullptr}, emb_layers{nullptr}, out_layers{nullptr};
+  nn::Conv2d skip{nullptr};
+};
+TORCH_MODULE(ResBlock);
+
+// Keys to_q, to_k, to_v (no bias), to_out.0. Heads split channels as head·d_head + d.
+struct CrossAttentionImpl : nn::Module {
+  CrossAttentionImpl(int query_dim, int context_dim, int heads) : heads(heads) {
+    to_q = register_module("to_q", nn::Linear(nn::LinearOptions(query_dim, query_dim).bias(false)));
+    to_k = register_module("to_k", nn::Linear(nn::LinearOptions(context_dim, query_dim).bias(false)));
+    to_v = register_module("to_v", nn::Linear(nn::LinearOptions(context_dim, query_dim).bias(false)));
+    to_out = register_module("to_out", nn::Sequential(nn::Linear(query_dim, query_dim), nn::Dropout(0.0)));
+  }
+  // x [B, N, C]; context [B, L, Cc] (x itself for self-attention); mask [B, L] bool or undefined.
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context, const torch::Tensor& mask) {
+    const auto B = x.size(0), N = x.size(1), C = x.size(2), L = context.size(1), d = C / heads;
+    const auto split = [&](const torch::Tensor& t, int64_t n) { return t.view({B, n, heads, d}).transpose(1, 2); };
+    const torch::Tensor q = split(to_q(x), N), k = split(to_k(context), L), v = split(to_v(context), L);
+    torch::Tensor bias;
+    if (mask.defined()) bias = torch::zeros({B, 1, 1, L}, q.options()).masked_fill(~mask.view({B, 1, 1, L}), -INFINITY);
+#if TORCH_VERSION_MAJOR >= 2
+    torch::Tensor o = at::scaled_dot_product_attention(q, k, v, bias.defined() ? c10::optional<torch::Tensor>(bias) : c10::nullopt);
+#else
+    torch::Tensor scores = torch::matmul(q, k.transpose(-1, -2)) * (1.0 / std::sqrt(static_cast<double>(d)));
+    if (bias.defined()) scores = scores + bias;
+    torch::Tensor o = torch::matmul(scores.softmax(-1), v);
+#endif
+    return to_out->forward(o.transpose(1, 2).reshape({B, N, C}));
+  }
+  int heads;
+  nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr};
+  nn::Sequential to_out{nullptr};
+};
+TORCH_MODULE(CrossAttention);
+
+// GEGLU feed-forward: net.0.proj C -> 8C, [a | g] -> a·GELU(g), net.2 4C -> C.
+struct GegluImpl : nn::Module {
+  GegluImpl(int in, int out) { proj = register_module("proj", nn::Linear(in, 2 * out)); }
+  torch::Tensor forward(const torch::Tensor& x) {
+    auto ag = proj(x).chunk(2, -1);
+    return ag[0] * torch::gelu(ag[1]);
+  }
+  nn::Linear proj{nullptr};
+};
+TORCH_MODULE(Geglu);
+
+struct FeedForwardImpl : nn::Module {
+  explicit FeedForwardImpl(int dim) {
+    net = register_module("net", nn::Sequential(Geglu(dim, 4 * dim), nn::Dropout(0.0), nn::Linear(4 * dim, dim)));
+  }
+  torch::Tensor forward(const torch::Tensor& x) { return net->forward(x); }
+  nn::Sequential net{nullptr};
+};
+TORCH_MODULE(FeedForward);
+
+struct BasicTransformerBlockImpl : nn::Module {
+  BasicTransformerBlockImpl(int dim, int heads, int context_dim) {
+    attn1 = register_module("attn1", CrossAttention(dim, dim, heads));
+    ff = register_module("ff", FeedForward(dim));
+    attn2 = register_module("attn2", CrossAttention(dim, context_dim, heads));
+    norm1 = register_module("norm1", nn::LayerNorm(nn::LayerNormOptions({dim})));
+    norm2 = register_module("norm2", nn::LayerNorm(nn::LayerNormOptions({dim})));
+    norm3 = register_module("norm3", nn::LayerNorm(nn::LayerNormOptions({dim})));
+  }
+  torch::Tensor forward(torch::Tensor x, const torch::Tensor& context, const torch::Tensor& mask) {
+    const torch::Tensor h = norm1(x);
+    x = x + attn1->forward(h, h, torch::Tensor());
+    x = x + attn2->forward(norm2(x), context, mask);
+    return x + ff(norm3(x));
+  }
+  CrossAttention attn1{nullptr}, attn2{nullptr};
+  FeedForward ff{nullptr};
+  nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
+};
+TORCH_MODULE(BasicTransformerBlock);
+
+// Keys norm (GroupNorm eps 1e-6), proj_in (1x1 conv), transformer_blocks.N, proj_out (1x1 conv, zero-init).
+struct SpatialTransformerImpl : nn::Module {
+  SpatialTransformerImpl(int channels, int heads, int depth, int context_dim) {
+    norm = register_module("norm", group_norm(channels, 1e-6));
+    proj_in = register_module("proj_in", conv(channels, channels, 1));
+    transformer_blocks = register_module("transformer_blocks", nn::ModuleList());
+    for (int i = 0; i < depth; ++i) transformer_blocks->push_back(BasicTransformerBlock(channels, heads, context_dim));
+    proj_out = register_module("proj_out", conv(channels, channels, 1));
+    zero_parameters(proj_out);
+  }
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context, const torch::Tensor& mask) {
+    const auto B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
+    torch::Tensor h = proj_in(norm(x)).flatten(2).transpose(1, 2);  // [B, H·W, C], h outer, w inner
+    for (auto& block : *transformer_blocks) h = block->as<BasicTransformerBlock>()->forward(h, context, mask);
+    return x + proj_out(h.transpose(1, 2).reshape({B, C, H, W}));
+  }
+  nn::GroupNorm norm{nullptr};
+  nn::Conv2d proj_in{nullptr}, proj_out{nullptr};
+  nn::ModuleList transformer_blocks{nullptr};
+};
+TORCH_MODULE(SpatialTransformer);
+
+struct DownsampleImpl : nn::Module {
+  explicit DownsampleImpl(int channels) { op = register_module("op", conv(channels, channels, 3, 2)); }
+  torch::Tensor forward(const torch::Tensor& x) { return op(x); }
+  nn::Conv2d op{nullptr};
+};
+TORCH_MODULE(Downsample);
+
+struct UpsampleImpl : nn::Module {
+  explicit UpsampleImpl(int channels) { conv_ = register_module("conv", conv(channels, channels, 3)); }
+  torch::Tensor forward(const torch::Tensor& x) {
+    return conv_(torch::upsample_nearest2d(x, std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)}));
+  }
+  nn::Conv2d conv_{nullptr};
+};
+TORCH_MODULE(Upsample);
+
+using Ctx = const torch::Tensor&;
+
+void add_resblock(EmbedSequential& seq, int in, int out, int emb_dim) {
+  ResBlock rb(in, out, emb_dim);
+  seq->add(rb.ptr(), [rb](Ctx x, Ctx emb, Ctx, Ctx) mutable { return rb->forward(x, emb); });
+}
+
+void add_transformer(EmbedSequential& seq, const UNetOptions& o, int channels) {
+  SpatialTransformer st(channels, o.num_heads, o.transformer_depth, o.context_dim);
+  seq->add(st.ptr(), [st](Ctx x, Ctx, Ctx c, Ctx m) mutable { return st->forward(x, c, m); });
+}
+
+}  // namespace
+
+void EmbedSequentialImpl::add(const std::shared_ptr<torch::nn::Module>& layer, Call call) {
+  register_module(std::to_string(calls_.size()), layer);
+  calls_.push_back(std::move(call));
+}
+
+torch::Tensor EmbedSequentialImpl::forward(torch::Tensor x, const torch::Tensor& emb, const torch::Tensor& context,
+                                           const torch::Tensor& context_mask) {
+  for (auto& call : calls_) x = call(x, emb, context, context_mask);
+  return x;
+}
+
+torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim) {
+  const int half = dim / 2;
+  const torch::Tensor freqs =
+      torch::exp(-std::log(10000.0) * torch::arange(half, sigma.options().dtype(torch::kFloat)) / static_cast<double>(half));
+  const torch::Tensor args = sigma.to(torch::kFloat).unsqueeze(1) * freqs.unsqueeze(0);
+  return torch::cat({torch::cos(args), torch::sin(args)}, 1);
+}
+
+UNetOptions read_unet_options(ConfigReader c) {
+  UNetOptions o;
+  o.in_channels = c.get_in_range("in_channels", o.in_channels, 1, 4096);
+  o.out_channels = c.get_in_range("out_channels", o.out_channels, 1, 4096);
+  o.model_channels = c.get_in_range("model_channels", o.model_channels, 32, 8192);
+  o.num_res_blocks = c.get_in_range("num_res_blocks", o.num_res_blocks, 1, 16);
+  o.attention_resolutions = c.get<std::vector<int>>("attention_resolutions", o.attention_resolutions);
+  o.channel_mult = c.get<std::vector<int>>("channel_mult", o.channel_mult);
+  o.num_heads = c.get_in_range("num_heads", o.num_heads, 1, 256);
+  o.transformer_depth = c.get_in_range("transformer_depth", o.transformer_depth, 1, 64);
+  o.context_dim = c.get_in_range("context_dim", o.context_dim, 1, 16384);
+  o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
+  if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
+  for (int m : o.channel_mult)
+    if (m < 1 || (m * o.model_channels) % 32) c.fail("channel_mult", "each model_channels × multiplier must be a positive multiple of 32 (GroupNorm)");
+  c.finish();
+  return o;
+}
+
+UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
+  if (o.model_channels % 32 || o.model_channels % o.num_heads)
+    throw ConfigError("unet: model_channels must be a multiple of 32 and of num_heads");
+  const int mc = o.model_channels, emb_dim = 4 * mc;
+  time_embed = register_module("time_embed", nn::Sequential(nn::Linear(mc, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
+  const auto attends = [&](int ds) {
+    return std::find(o.attention_resolutions.begin(), o.attention_resolutions.end(), ds) != o.attention_resolutions.end();
+  };
+
+  input_blocks = register_module("input_blocks", nn::ModuleList());
+  std::vector<int> skips;
+  {
+    EmbedSequential first;
+    nn::Conv2d c = conv(o.in_channels, mc, 3);
+    first->add(c.ptr(), [c](Ctx x, Ctx, Ctx, Ctx) mutable { return c->forward(x); });
+    input_blocks->push_back(first);
+    skips.push_back(mc);
+  }
+  int ch = mc, ds = 1;
+  const int levels = static_cast<int>(o.channel_mult.size());
+  for (int level = 0; level < levels; ++level) {
+    for (int r = 0; r < o.num_res_blocks; ++r) {
+      EmbedSequential block;
+      const int out = o.channel_mult[static_cast<std::size_t>(level)] * mc;
+      add_resblock(block, ch, out, emb_dim);
+      ch = out;
+      if (attends(ds)) add_transformer(block, o, ch);
+      input_blocks->push_back(block);
+      skips.push_back(ch);
+    }
+    if (level + 1 < levels) {
+      EmbedSequential block;
+      Downsample d(ch);
+      block->add(d.ptr(), [d](Ctx x, Ctx, Ctx, Ctx) mutable { return d->forward(x); });
+      input_blocks->push_back(block);
+      skips.push_back(ch);
+      ds *= 2;
+    }
+  }
+
+  middle_block = register_module("middle_block", EmbedSequential());
+  add_resblock(middle_block, ch, ch, emb_dim);
+  add_transformer(middle_block, o, ch);
+  add_resblock(middle_block, ch, ch, emb_dim);
+
+  output_blocks = register_module("output_blocks", nn::ModuleList());
+  for (int level = levels - 1; level >= 0; --level) {
+    for (int r = 0; r <= o.num_res_blocks; ++r) {
+      EmbedSequential block;
+      const int skip = skips.back();
+      skips.pop_back();
+      const int out = o.channel_mult[static_cast<std::size_t>(level)] * mc;
+      add_resblock(block, ch + skip, out, emb_dim);
+      ch = out;
+      if (attends(ds)) add_transformer(block, o, ch);
+      if (level > 0 && r == o.num_res_blocks) {
+        Upsample u(ch);
+        block->add(u.ptr(), [u](Ctx x, Ctx, Ctx, Ctx) mutable { return u->forward(x); });
+        ds /= 2;
+      }
+      output_blocks->push_back(block);
+    }
+  }
+  nn::Conv2d last = conv(mc, o.out_channels, 3);
+  zero_parameters(last);
+  out = register_module("out", nn::Sequential(group_norm(mc), nn::SiLU(), last));
+}
+
+torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
+                                const torch::Tensor& context_mask) {
+  const int64_t factor = int64_t{1} << (options_.channel_mult.size() - 1);
+  if (x.dim() != 4 || x.size(1) != options_.in_channels || x.size(2) % factor || x.size(3) % factor)
+    throw ShapeError("unet: input " + c10::str(x.sizes()) + " must be [B, " + std::to_string(options_.in_channels) +
+                     ", H, W] with H and W divisible by " + std::to_string(factor));
+  if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.context_dim)
+    throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.context_dim) + "]");
+  const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
+  const torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(x.dtype()));
+  std::vector<torch::Tensor> skips;
+  torch::Tensor h = x;
+  for (auto& block : *input_blocks) {
+    h = block->as<EmbedSequential>()->forward(h, emb, context, context_mask);
+    skips.push_back(h);
+  }
+  h = middle_block->forward(h, emb, context, context_mask);
+  for (auto& block : *output_blocks) {
+    h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, context, context_mask);
+    skips.pop_back();
+  }
+  return out->forward(h);
+}
+
+}  // namespace haar

@@ -1,0 +1,66 @@
+#pragma once
+// The SD-v1 / latent-diffusion U-Net that HAAR denoises latent hair maps with
+// (haar-python-reference.md §3): ResBlocks, SpatialTransformers (self-attention, cross-attention to a
+// text context, GEGLU), σ embedding and skip wiring. Parameter names follow the reference layout
+// (input_blocks.N.M…, middle_block, output_blocks, out, time_embed), so published weights load by name.
+#include <torch/torch.h>
+
+#include <functional>
+#include <vector>
+
+namespace haar {
+
+class ConfigReader;
+
+struct UNetOptions {
+  int in_channels = 64, out_channels = 64;
+  int model_channels = 320;
+  int num_res_blocks = 2;
+  std::vector<int> attention_resolutions = {4, 2, 1};  // downsampling factors with a SpatialTransformer
+  std::vector<int> channel_mult = {1, 2, 4, 4};
+  int num_heads = 8;
+  int transformer_depth = 1;
+  int context_dim = 768;
+  bool quarter_log_sigma = false;  // embed ¼·ln σ (EDM) instead of raw σ (the reference)
+};
+
+// Reads (and finishes) a `unet:` section.
+UNetOptions read_unet_options(ConfigReader section);
+
+// One block of the U-Net: children named "0", "1", … as the reference, each called with what it needs.
+class EmbedSequentialImpl : public torch::nn::Module {
+ public:
+  using Call = std::function<torch::Tensor(const torch::Tensor& x, const torch::Tensor& emb, const torch::Tensor& context,
+                                           const torch::Tensor& context_mask)>;
+  void add(const std::shared_ptr<torch::nn::Module>& layer, Call call);
+  torch::Tensor forward(torch::Tensor x, const torch::Tensor& emb, const torch::Tensor& context,
+                        const torch::Tensor& context_mask);
+
+ private:
+  std::vector<Call> calls_;
+};
+TORCH_MODULE(EmbedSequential);
+
+class UNetImpl : public torch::nn::Module {
+ public:
+  explicit UNetImpl(const UNetOptions& options);
+  // x [B, in, H, W] (H, W divisible by 2^(levels−1)); sigma [B]; context [B, L, context_dim];
+  // context_mask [B, L] bool (true = real token) or undefined. Returns [B, out, H, W].
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
+                        const torch::Tensor& context_mask = {});
+  const UNetOptions& options() const { return options_; }
+
+  torch::nn::Sequential time_embed{nullptr};
+  torch::nn::ModuleList input_blocks{nullptr}, output_blocks{nullptr};
+  EmbedSequential middle_block{nullptr};
+  torch::nn::Sequential out{nullptr};
+
+ private:
+  UNetOptions options_;
+};
+TORCH_MODULE(UNet);
+
+// Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
+torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);
+
+}  // namespace haar

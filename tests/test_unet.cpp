@@ -1,0 +1,96 @@
+// The U-Net: the reference layout's parameter counts and key names, shapes, masking and σ embedding.
+#include <catch2/catch.hpp>
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/models/unet.h"
+
+namespace {
+
+std::int64_t count(torch::nn::Module& m) {
+  std::int64_t n = 0;
+  for (const auto& p : m.parameters()) n += p.numel();
+  return n;
+}
+
+haar::UNetOptions tiny() {
+  haar::UNetOptions o;
+  o.in_channels = o.out_channels = 8;
+  o.model_channels = 32;
+  o.channel_mult = {1, 2};
+  o.attention_resolutions = {2};
+  o.num_heads = 4;
+  o.context_dim = 16;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("the paper U-Net has the reference's 859,866,624 parameters, part by part", "[unet]") {
+  haar::UNet unet(haar::UNetOptions{});
+  CHECK(count(*unet->time_embed) == 2050560);
+  CHECK(count(*unet->input_blocks) == 249797120);
+  CHECK(count(*unet->middle_block) == 97038080);
+  CHECK(count(*unet->output_blocks) == 510795840);
+  CHECK(count(*unet->out) == 185024);
+  CHECK(count(*unet) == 859866624);
+  const auto params = unet->named_parameters();
+  for (const char* key : {"input_blocks.0.0.weight", "input_blocks.1.0.in_layers.2.weight", "input_blocks.1.0.emb_layers.1.weight",
+                          "input_blocks.1.1.transformer_blocks.0.attn2.to_k.weight", "input_blocks.1.1.transformer_blocks.0.ff.net.0.proj.weight",
+                          "input_blocks.3.0.op.weight", "input_blocks.4.0.skip_connection.weight", "middle_block.1.proj_out.weight",
+                          "output_blocks.2.1.conv.weight", "output_blocks.5.2.conv.weight", "output_blocks.8.2.conv.weight",
+                          "out.2.weight", "time_embed.2.bias"}) {
+    INFO(key);
+    CHECK(params.contains(key));
+  }
+  CHECK(params["input_blocks.1.1.transformer_blocks.0.attn2.to_k.weight"].sizes() == torch::IntArrayRef({320, 768}));
+  CHECK(params["output_blocks.5.0.in_layers.2.weight"].sizes() == torch::IntArrayRef({1280, 1920, 3, 3}));
+}
+
+TEST_CASE("a small U-Net maps shapes, starts at zero and trains", "[unet]") {
+  torch::manual_seed(0);
+  haar::UNet unet(tiny());
+  const torch::Tensor x = torch::randn({2, 8, 16, 16}), sigma = torch::tensor({0.5f, 3.f}), ctx = torch::randn({2, 5, 16});
+  const torch::Tensor y = unet->forward(x, sigma, ctx);
+  CHECK(y.sizes() == x.sizes());
+  CHECK(y.abs().max().item<float>() == 0.f);  // zero-initialised output conv
+  torch::optim::Adam opt(unet->parameters(), 1e-3);
+  for (int i = 0; i < 3; ++i) {
+    opt.zero_grad();
+    (unet->forward(x, sigma, ctx) - x).pow(2).mean().backward();
+    opt.step();
+  }
+  CHECK(unet->forward(x, sigma, ctx).abs().max().item<float>() > 0.f);
+  CHECK_THROWS_AS(unet->forward(torch::randn({2, 8, 15, 16}), sigma, ctx), haar::ShapeError);
+  CHECK_THROWS_AS(unet->forward(x, sigma, torch::randn({2, 5, 7})), haar::ShapeError);
+}
+
+TEST_CASE("padded context tokens do not change the output", "[unet]") {
+  torch::manual_seed(1);
+  haar::UNet unet(tiny());
+  // Zero-initialised projections would hide the context entirely: randomise every weight.
+  for (auto& p : unet->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({1, 8, 16, 16}), sigma = torch::tensor({1.f});
+  const torch::Tensor ctx = torch::randn({1, 3, 16});
+  const torch::Tensor padded = torch::cat({ctx, torch::randn({1, 2, 16}) * 5}, 1);
+  const torch::Tensor mask = torch::tensor({true, true, true, false, false}).view({1, 5});
+  const torch::Tensor a = unet->forward(x, sigma, ctx), b = unet->forward(x, sigma, padded, mask);
+  CHECK((a - b).abs().max().item<float>() < 1e-4f);
+  CHECK((a - unet->forward(x, sigma, padded)).abs().max().item<float>() > 1e-4f);
+}
+
+TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet]") {
+  const torch::Tensor e = haar::sigma_embedding(torch::tensor({2.f}), 320);
+  CHECK(e.sizes() == torch::IntArrayRef({1, 320}));
+  CHECK(e[0][0].item<float>() == Approx(std::cos(2.0)));
+  CHECK(e[0][160].item<float>() == Approx(std::sin(2.0)));
+  CHECK(e[0][159].item<float>() == Approx(std::cos(2.0 * std::exp(-std::log(10000.0) * 159 / 160))).margin(1e-6));
+  const auto o = haar::read_unet_options(haar::ConfigReader::from_string("model_channels: 64\nchannel_mult: [1, 2]\n", "u.yaml"));
+  CHECK(o.model_channels == 64);
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("channel_mult: [1, 3]\nmodel_channels: 40\n", "u.yaml")),
+                    Catch::Contains("multiple of 32"));
+}
