@@ -1,0 +1,44 @@
+#include "haar/diffusion/denoiser.h"
+
+namespace haar {
+namespace {
+
+// Per-sample scalings as [B, 1, 1, 1] tensors, so one formula serves a batch of different σ.
+struct Scalings {
+  torch::Tensor skip, out, in;
+};
+
+Scalings scalings(const torch::Tensor& sigma, double sd) {
+  const torch::Tensor s2 = sigma.pow(2), d2 = torch::full_like(sigma, sd * sd);
+  Scalings k;
+  k.skip = (d2 / (s2 + d2)).view({-1, 1, 1, 1});
+  k.out = (sigma * sd / (s2 + d2).sqrt()).view({-1, 1, 1, 1});
+  k.in = (1.0 / (s2 + d2).sqrt()).view({-1, 1, 1, 1});
+  return k;
+}
+
+}  // namespace
+
+torch::Tensor denoise(UNetImpl& unet, const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
+                      const torch::Tensor& context_mask, const DenoiserOptions& o) {
+  const Scalings k = scalings(sigma, o.sigma_data);
+  return k.skip * x + k.out * unet.forward(k.in * x, sigma, context, context_mask);
+}
+
+torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
+                            const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask,
+                            const DenoiserOptions& o) {
+  const Scalings k = scalings(sigma, o.sigma_data);
+  const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
+  const torch::Tensor target = (x0 - k.skip * noised) / k.out;
+  torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
+  if (mask.defined()) diff = diff * mask.to(diff.dtype());
+  std::vector<double> w(static_cast<std::size_t>(sigma.size(0)));
+  const torch::Tensor s = sigma.detach().to(torch::kCPU, torch::kDouble).contiguous();
+  for (std::size_t b = 0; b < w.size(); ++b)
+    w[b] = edm::loss_weight(s.data_ptr<double>()[b], o.sigma_data, o.weighting, o.min_snr_gamma);
+  const torch::Tensor weights = torch::tensor(w, torch::kDouble).to(diff.options());
+  return (weights * diff.pow(2).flatten(1).mean(1)).mean();
+}
+
+}  // namespace haar

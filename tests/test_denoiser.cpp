@@ -1,0 +1,42 @@
+// The EDM denoiser and its loss: the F-space loss equals the x0-space form of the reference, masks
+// drop off-scalp texels, and an untrained U-Net (zero output) denoises to c_skip·x.
+#include <catch2/catch.hpp>
+
+#include "haar/diffusion/denoiser.h"
+
+namespace {
+
+haar::UNetOptions tiny() {
+  haar::UNetOptions o;
+  o.in_channels = o.out_channels = 4;
+  o.model_channels = 32;
+  o.channel_mult = {1, 2};
+  o.attention_resolutions = {2};
+  o.num_heads = 4;
+  o.context_dim = 8;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("denoiser: zero network gives c_skip x; loss equals the x0-space form", "[diffusion][denoiser]") {
+  torch::manual_seed(2);
+  haar::UNet unet(tiny());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({2, 4, 8, 8}), sigma = torch::tensor({0.3f, 4.f}), ctx = torch::randn({2, 1, 8});
+  const haar::DenoiserOptions o;
+  const torch::Tensor d0 = haar::denoise(*unet, x, sigma, ctx, {}, o);
+  CHECK(torch::allclose(d0.select(0, 0), x.select(0, 0) * haar::edm::c_skip(0.3, 0.5), 1e-5, 1e-6));
+
+  for (auto& p : unet->parameters()) p.normal_(0, 0.05);
+  const torch::Tensor x0 = torch::randn({2, 4, 8, 8}), n = torch::randn({2, 4, 8, 8});
+  const torch::Tensor mask = (torch::rand({2, 1, 8, 8}) > 0.3);
+  const torch::Tensor loss = haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, mask, o);
+  // Reference identity: ℓ_b = mean[(m ⊙ (D − x0))²] / (σ² + σ_d²) for soft-min-SNR.
+  const torch::Tensor D = haar::denoise(*unet, x0 + sigma.view({-1, 1, 1, 1}) * n, sigma, ctx, {}, o);
+  const torch::Tensor per = ((D - x0) * mask.to(torch::kFloat)).pow(2).flatten(1).mean(1) / (sigma.pow(2) + 0.25);
+  CHECK(loss.item<double>() == Approx(per.mean().item<double>()).epsilon(1e-4));
+  // Off-scalp texels add nothing to the loss (they still reach the network as input, as in the reference).
+  CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, torch::zeros_like(mask), o).item<double>() == 0.0);
+  CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, {}, o).item<double>() > loss.item<double>());
+}
