@@ -3,19 +3,11 @@
 #include <catch2/catch.hpp>
 
 #include "haar/diffusion/denoiser.h"
+#include "torch_test_util.h"
 
 namespace {
 
-haar::UNetOptions tiny() {
-  haar::UNetOptions o;
-  o.in_channels = o.out_channels = 4;
-  o.model_channels = 32;
-  o.channel_mult = {1, 2};
-  o.attention_resolutions = {2};
-  o.num_heads = 4;
-  o.context_dim = 8;
-  return o;
-}
+haar::UNetOptions tiny() { return haar::testing::tiny_unet_options(4, 8); }
 
 }  // namespace
 

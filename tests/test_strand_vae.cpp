@@ -6,14 +6,11 @@
 #include "haar/io/checkpoint_torch.h"
 #include "haar/models/strand_vae.h"
 #include "test_util.h"
+#include "torch_test_util.h"
 
 namespace {
 
-std::int64_t count_parameters(torch::nn::Module& m) {
-  std::int64_t n = 0;
-  for (const auto& p : m.parameters()) n += p.numel();
-  return n;
-}
+using haar::testing::count_parameters;
 
 haar::StrandVAEOptions reference_options() {
   haar::StrandVAEOptions o;

@@ -4,36 +4,24 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/models/unet.h"
+#include "torch_test_util.h"
 
 namespace {
 
-std::int64_t count(torch::nn::Module& m) {
-  std::int64_t n = 0;
-  for (const auto& p : m.parameters()) n += p.numel();
-  return n;
-}
+using haar::testing::count_parameters;
 
-haar::UNetOptions tiny() {
-  haar::UNetOptions o;
-  o.in_channels = o.out_channels = 8;
-  o.model_channels = 32;
-  o.channel_mult = {1, 2};
-  o.attention_resolutions = {2};
-  o.num_heads = 4;
-  o.context_dim = 16;
-  return o;
-}
+haar::UNetOptions tiny() { return haar::testing::tiny_unet_options(8, 16); }
 
 }  // namespace
 
 TEST_CASE("the paper U-Net has the reference's 859,866,624 parameters, part by part", "[unet]") {
   haar::UNet unet(haar::UNetOptions{});
-  CHECK(count(*unet->time_embed) == 2050560);
-  CHECK(count(*unet->input_blocks) == 249797120);
-  CHECK(count(*unet->middle_block) == 97038080);
-  CHECK(count(*unet->output_blocks) == 510795840);
-  CHECK(count(*unet->out) == 185024);
-  CHECK(count(*unet) == 859866624);
+  CHECK(count_parameters(*unet->time_embed) == 2050560);
+  CHECK(count_parameters(*unet->input_blocks) == 249797120);
+  CHECK(count_parameters(*unet->middle_block) == 97038080);
+  CHECK(count_parameters(*unet->output_blocks) == 510795840);
+  CHECK(count_parameters(*unet->out) == 185024);
+  CHECK(count_parameters(*unet) == 859866624);
   const auto params = unet->named_parameters();
   for (const char* key : {"input_blocks.0.0.weight", "input_blocks.1.0.in_layers.2.weight", "input_blocks.1.0.emb_layers.1.weight",
                           "input_blocks.1.1.transformer_blocks.0.attn2.to_k.weight", "input_blocks.1.1.transformer_blocks.0.ff.net.0.proj.weight",

@@ -146,7 +146,9 @@ LatentStore::LatentStore(const fs::path& path) : impl_(std::make_unique<Impl>(pa
 LatentStore::~LatentStore() = default;
 
 LatentMap LatentStore::map(std::size_t i) const {
-  if (i >= size_) throw ShapeError("latent store: record " + std::to_string(i) + " of " + std::to_string(size_));
+  if (i >= size_)
+    throw ShapeError(impl_->file.path().string() + ": no record " + std::to_string(i) + " (it holds " + std::to_string(size_) +
+                     " maps, indices 0.." + std::to_string(size_ - 1) + ")");
   std::vector<float> v;
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);

@@ -303,7 +303,7 @@ HairAttributes Synthesizer::draw_attributes(std::uint64_t seed, std::uint64_t in
     a.parting = draw(c.parting_weights, all_partings(), rng);
     a.volume = draw(c.volume_weights, all_volumes(), rng);
     if (a.length == LengthClass::Buzz) {
-      // Stubble shows no curl, fringe or parting.
+      // A buzz cut is ~1 cm of hair: too short to show curl, a fringe or a parting.
       a.texture = Texture::Straight;
       a.bangs = Bangs::None;
       a.parting = Parting::None;

@@ -9,7 +9,7 @@
 
 namespace haar {
 
-constexpr float kBuzzLength = 0.012f;     // stubble length of a buzz cut (m)
+constexpr float kBuzzLength = 0.012f;     // hair length of a buzz cut (m)
 constexpr float kBuzzMaxLength = 0.025f;  // hairstyles whose longest strand is shorter are buzz cuts
 constexpr float kPixieMaxLength = 0.08f;  // a pixie's longest strands (on top) (m)
 

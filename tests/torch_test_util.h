@@ -1,0 +1,27 @@
+#pragma once
+// Helpers shared by the tests of LibTorch modules.
+#include <torch/torch.h>
+
+#include "haar/models/unet.h"
+
+namespace haar::testing {
+
+inline std::int64_t count_parameters(torch::nn::Module& m) {
+  std::int64_t n = 0;
+  for (const auto& p : m.parameters()) n += p.numel();
+  return n;
+}
+
+// A U-Net small enough for unit tests: two levels, attention at the second, 4 heads.
+inline UNetOptions tiny_unet_options(int channels, int context_dim) {
+  UNetOptions o;
+  o.in_channels = o.out_channels = channels;
+  o.model_channels = 32;
+  o.channel_mult = {1, 2};
+  o.attention_resolutions = {2};
+  o.num_heads = 4;
+  o.context_dim = context_dim;
+  return o;
+}
+
+}  // namespace haar::testing
