@@ -1,6 +1,6 @@
 // haar_data: hairstyle data tools — convert between hair formats, inspect files, build the default head,
 // grow a sample hairstyle, preview the scalp parametrisation, and build datasets (synth, import, augment,
-// stats, sheet).
+// stats, sheet, vocab).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -38,6 +38,7 @@
 #include "haar/render/image.h"
 #include "haar/render/strand_renderer.h"
 #include "haar/text/captions.h"
+#include "haar/text/tokenizer.h"
 
 using namespace haar;
 
@@ -342,6 +343,13 @@ int main(int argc, char** argv) {
   sheet->add_option("-n,--count", sheet_n, "Hairstyles on the sheet")->capture_default_str()->check(CLI::Range(1, 1000));
   sheet->add_option("--head", head_flag, "Head OBJ to draw (default: the shipped head)");
 
+  int vocab_min_count = 1;
+  auto* vocab = app.add_subcommand("vocab", "WordPiece vocabulary (BERT vocab.txt) of every record's captions");
+  vocab->add_option("dataset", in, "Dataset (.h5)")->required();
+  vocab->add_option("-o,--output", out, "Output vocab.txt")->required();
+  vocab->add_option("--min-count", vocab_min_count, "Occurrences a whole word needs for its own token")
+      ->capture_default_str()->check(CLI::Range(1, 1 << 30));
+
   std::string vae_path, enc_dataset;
   int enc_resolution = 64;
   bool enc_no_fp16 = false;
@@ -570,6 +578,14 @@ int main(int argc, char** argv) {
                                 caps.push_back(sheet_caption(idx[k], d.record(idx[k])));
                               });
       write_sheet(out, cells, caps);
+    } else if (*vocab) {
+      const Dataset d(in);
+      std::vector<std::string> texts;
+      for (std::size_t i = 0; i < d.size(); ++i)
+        texts.insert(texts.end(), d.record(i).captions.begin(), d.record(i).captions.end());
+      WordPieceTokenizer::write_vocab(texts, out, vocab_min_count);
+      spdlog::info("wrote {} tokens ({} captions of {} records, --min-count {}) to {}", WordPieceTokenizer(out).size(),
+                   texts.size(), d.size(), vocab_min_count, out);
     }
     return 0;
   });

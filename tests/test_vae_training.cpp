@@ -5,39 +5,14 @@
 #include <nlohmann/json.hpp>
 
 #include "haar/core/config.h"
-#include "haar/data/dataset.h"
-#include "haar/data/synth.h"
-#include "haar/data/synth_config.h"
-#include "haar/geometry/head_config.h"
 #include "haar/train/vae_training.h"
 #include "test_util.h"
-
-namespace {
-
-// Four small synthetic hairstyles stored with their strands: three to train on, one held out.
-std::filesystem::path tiny_dataset(const std::filesystem::path& dir) {
-  const haar::Head head = haar::load_configured_head({});
-  haar::SynthConfig sc = haar::read_synth_config(haar::ConfigReader::from_string("", "defaults"));
-  sc.min_strands = sc.max_strands = 1500;
-  const haar::Synthesizer synth(head, sc);
-  haar::DatasetWriter w(dir / "tiny.h5");
-  for (int i = 0; i < 4; ++i) {
-    haar::DatasetRecord r;
-    r.attributes = synth.draw_attributes(5, static_cast<std::uint64_t>(i));
-    r.source = "tiny/" + std::to_string(i);
-    r.split = i == 3 ? haar::Split::Val : haar::Split::Train;
-    w.add(r, synth.grow(*r.attributes, 5, i));
-  }
-  w.commit();
-  return dir / "tiny.h5";
-}
-
-}  // namespace
+#include "tiny_dataset.h"
 
 TEST_CASE("train_vae: a tiny VAE trains on a tiny dataset", "[vae][train]") {
   const auto dir = haar::testing::test_dir("vae_training");
   haar::ConfigReader root = haar::ConfigReader::from_string(
-      "data: {dataset: " + tiny_dataset(dir).string() + ", per_hairstyle: 300, max_val_hairstyles: 1, batch_size: 64}\n"
+      "data: {dataset: " + haar::testing::tiny_dataset(dir).string() + ", per_hairstyle: 300, max_val_hairstyles: 1, batch_size: 64}\n"
       "model: {encoder: conv, decoder: mlp, encoder_width: 32, decoder_width: 64, decoder_layers: 2}\n"
       "train: {steps: 60, lr: 3.0e-3, log_every: 10, checkpoint_every: 30, lr_schedule: {warmup: 0.9}}\n"
       "head: {scalp_resolution: 64, cache_dir: " + (dir / "cache").string() + "}\n",

@@ -5,6 +5,7 @@
 #include "haar/io/checkpoint_torch.h"
 #include "haar/core/safetensors.h"
 #include "haar/io/torch_checkpoint.h"
+#include "haar/models/module_state.h"
 
 namespace haar {
 
@@ -73,9 +74,7 @@ void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint
 namespace haar {
 
 void save_strand_vae(const std::filesystem::path& path, StrandVAE& model) {
-  TensorMap tensors;
-  for (const auto& p : model->named_parameters(true)) tensors[p.key()] = p.value().detach();
-  for (const auto& b : model->named_buffers(true)) tensors[b.key()] = b.value().detach();
+  const TensorMap tensors = named_state(*model);
   const StrandVAEOptions& o = model->options();
   write_safetensors(path, tensors,
                     {{"haar.kind", "strand_vae"}, {"encoder", o.encoder}, {"decoder", o.decoder},
@@ -102,17 +101,7 @@ StrandVAE load_strand_vae(const std::filesystem::path& path) {
     throw IoError(path.string() + ": incomplete strand VAE metadata (" + e.what() + ")");
   }
   StrandVAE model(o);
-  std::map<std::string, torch::Tensor> targets;
-  for (const auto& p : model->named_parameters(true)) targets[p.key()] = p.value();
-  for (const auto& b : model->named_buffers(true)) targets[b.key()] = b.value();
-  torch::NoGradGuard no_grad;
-  for (auto& [name, t] : targets) {
-    const auto it = tensors.find(name);
-    if (it == tensors.end()) throw IoError(path.string() + ": missing tensor '" + name + "'");
-    if (it->second.sizes() != t.sizes())
-      throw IoError(path.string() + ": '" + name + "' has shape " + c10::str(it->second.sizes()) + ", expected " + c10::str(t.sizes()));
-    t.copy_(it->second);
-  }
+  restore_state(*model, tensors, "", path);
   model->eval();
   return model;
 }

@@ -1,5 +1,7 @@
 #include "haar/models/unet.h"
 
+#include "haar/models/attention.h"
+
 #include <cmath>
 
 #include "haar/core/config.h"
@@ -40,56 +42,6 @@ struct ResBlockImpl : nn::Module {
   nn::Conv2d skip{nullptr};
 };
 TORCH_MODULE(ResBlock);
-
-// Keys to_q, to_k, to_v (no bias), to_out.0. Heads split channels as head·d_head + d.
-struct CrossAttentionImpl : nn::Module {
-  CrossAttentionImpl(int query_dim, int context_dim, int heads) : heads(heads) {
-    to_q = register_module("to_q", nn::Linear(nn::LinearOptions(query_dim, query_dim).bias(false)));
-    to_k = register_module("to_k", nn::Linear(nn::LinearOptions(context_dim, query_dim).bias(false)));
-    to_v = register_module("to_v", nn::Linear(nn::LinearOptions(context_dim, query_dim).bias(false)));
-    to_out = register_module("to_out", nn::Sequential(nn::Linear(query_dim, query_dim), nn::Dropout(0.0)));
-  }
-  // x [B, N, C]; context [B, L, Cc] (x itself for self-attention); mask [B, L] bool or undefined.
-  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context, const torch::Tensor& mask) {
-    const auto B = x.size(0), N = x.size(1), C = x.size(2), L = context.size(1), d = C / heads;
-    const auto split = [&](const torch::Tensor& t, int64_t n) { return t.view({B, n, heads, d}).transpose(1, 2); };
-    const torch::Tensor q = split(to_q(x), N), k = split(to_k(context), L), v = split(to_v(context), L);
-    torch::Tensor bias;
-    if (mask.defined()) bias = torch::zeros({B, 1, 1, L}, q.options()).masked_fill(~mask.view({B, 1, 1, L}), -INFINITY);
-#if TORCH_VERSION_MAJOR >= 2
-    torch::Tensor o = at::scaled_dot_product_attention(q, k, v, bias.defined() ? c10::optional<torch::Tensor>(bias) : c10::nullopt);
-#else
-    torch::Tensor scores = torch::matmul(q, k.transpose(-1, -2)) * (1.0 / std::sqrt(static_cast<double>(d)));
-    if (bias.defined()) scores = scores + bias;
-    torch::Tensor o = torch::matmul(scores.softmax(-1), v);
-#endif
-    return to_out->forward(o.transpose(1, 2).reshape({B, N, C}));
-  }
-  int heads;
-  nn::Linear to_q{nullptr}, to_k{nullptr}, to_v{nullptr};
-  nn::Sequential to_out{nullptr};
-};
-TORCH_MODULE(CrossAttention);
-
-// GEGLU feed-forward: net.0.proj C -> 8C, [a | g] -> a·GELU(g), net.2 4C -> C.
-struct GegluImpl : nn::Module {
-  GegluImpl(int in, int out) { proj = register_module("proj", nn::Linear(in, 2 * out)); }
-  torch::Tensor forward(const torch::Tensor& x) {
-    auto ag = proj(x).chunk(2, -1);
-    return ag[0] * torch::gelu(ag[1]);
-  }
-  nn::Linear proj{nullptr};
-};
-TORCH_MODULE(Geglu);
-
-struct FeedForwardImpl : nn::Module {
-  explicit FeedForwardImpl(int dim) {
-    net = register_module("net", nn::Sequential(Geglu(dim, 4 * dim), nn::Dropout(0.0), nn::Linear(4 * dim, dim)));
-  }
-  torch::Tensor forward(const torch::Tensor& x) { return net->forward(x); }
-  nn::Sequential net{nullptr};
-};
-TORCH_MODULE(FeedForward);
 
 struct BasicTransformerBlockImpl : nn::Module {
   BasicTransformerBlockImpl(int dim, int heads, int context_dim) {

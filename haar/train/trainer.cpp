@@ -18,6 +18,7 @@
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/safetensors.h"
+#include "haar/models/module_state.h"
 
 namespace fs = std::filesystem;
 
@@ -54,27 +55,6 @@ std::string step_name(std::int64_t step) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%s%09lld", kStepPrefix, static_cast<long long>(step));
   return buf;
-}
-
-TensorMap named_state(torch::nn::Module& m, const std::string& prefix) {
-  TensorMap out;
-  for (const auto& p : m.named_parameters(true)) out[prefix + p.key()] = p.value().detach();
-  for (const auto& b : m.named_buffers(true)) out[prefix + b.key()] = b.value().detach();
-  return out;
-}
-
-void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const fs::path& file) {
-  torch::NoGradGuard no_grad;
-  const auto copy = [&](const std::string& name, torch::Tensor& target) {
-    const auto it = tensors.find(prefix + name);
-    if (it == tensors.end()) throw IoError(file.string() + ": missing tensor '" + prefix + name + "'");
-    if (it->second.sizes() != target.sizes())
-      throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) +
-                    ", the model wants " + c10::str(target.sizes()) + " (was the config changed?)");
-    target.copy_(it->second);
-  };
-  for (auto& p : m.named_parameters(true)) copy(p.key(), p.value());
-  for (auto& b : m.named_buffers(true)) copy(b.key(), b.value());
 }
 
 void set_lr(torch::optim::Optimizer& opt, double lr) {

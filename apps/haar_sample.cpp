@@ -1,0 +1,156 @@
+// haar_sample: text → hairstyle with a trained diffusion model.
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+
+#include "haar/core/app.h"
+#include "haar/core/error.h"
+#include "haar/core/paths.h"
+#include "haar/core/progress.h"
+#include "haar/core/rng.h"
+#include "haar/core/runtime.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/generate.h"
+#include "haar/diffusion/hairstyle_files.h"
+#include "haar/diffusion/upsample.h"
+#include "haar/geometry/head_config.h"
+#include "haar/text/precomputed_embeddings.h"
+
+namespace fs = std::filesystem;
+using namespace haar;
+
+namespace {
+
+std::vector<std::string> read_prompt_file(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(path.string() + ": cannot open the prompt file");
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) {
+    line.erase(line.find_last_not_of(" \t\r") + 1);
+    if (line.find_first_not_of(" \t") != std::string::npos && line[line.find_first_not_of(" \t")] != '#') out.push_back(line);
+  }
+  if (out.empty()) throw ConfigError(path.string() + ": no prompts (one per line; # starts a comment)");
+  return out;
+}
+
+// Linear walk between two conditions, padded to a common length.
+TextCondition interpolate_conditions(const TextCondition& a, const TextCondition& b, int states) {
+  const TextCondition ab = concat_conditions({a, b});
+  std::vector<torch::Tensor> ctx, mask;
+  for (int k = 0; k < states; ++k) {
+    const double w = states == 1 ? 0.0 : static_cast<double>(k) / (states - 1);
+    ctx.push_back(ab.context[0] * (1 - w) + ab.context[1] * w);
+    mask.push_back(ab.mask[0] | ab.mask[1]);
+  }
+  return {torch::stack(ctx), torch::stack(mask)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"haar_sample: generate strand hairstyles from a text prompt"};
+  CommonOptions common;
+  add_common_options(app, common);
+  std::vector<std::string> prompts, interpolate;
+  std::string prompt_file, model_dir = (data_dir() / "models" / "default").string(), out = "out/samples", condition;
+  std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed";
+  int n = 1, steps = 50, states = 5, resolution = 0, batch = 8;
+  double cfg = 1.5;
+  std::int64_t strands = 100000;
+  app.add_option("--prompt,-p", prompts, "Text prompt(s), e.g. \"long wavy hair with curtain bangs\"");
+  app.add_option("--prompts", prompt_file, "File with one prompt per line");
+  app.add_option("--model", model_dir, "Model directory (train_diffusion's run/model)")->capture_default_str();
+  app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
+  app.add_option("--cfg", cfg, "Classifier-free guidance scale (1 = conditional, 0 = unconditional)")->capture_default_str();
+  app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
+  app.add_option("--strands", strands, "Dense strands per hairstyle (0 = guides only), up to 262144")
+      ->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
+  app.add_option("--resolution", resolution, "Dense scalp resolution R instead of --strands (all R×R on-scalp texels)")
+      ->check(CLI::Range(8, 1024));
+  app.add_option("--upsample", upsample, "nearest | bilinear | mixed")->capture_default_str();
+  app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
+  app.add_option("-o,--out", out, "Output directory")->capture_default_str();
+  app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
+  app.add_option("--interpolate", interpolate, "Two prompts to walk between, with shared noise")->expected(2);
+  app.add_option("--states", states, "Interpolation states")->capture_default_str()->check(CLI::Range(2, 1000));
+  app.add_option("--condition", condition, "Precomputed condition file (.safetensors) instead of a prompt");
+  return run_app(app, argc, argv, [&] {
+    apply_common_options(common);
+    const std::vector<std::string> fmts = parse_output_formats(formats);
+    SamplerOptions so;
+    so.sampler = sampler_from_string(sampler);
+    UpsampleOptions uo;
+    uo.mode = upsample_mode_from_string(upsample);
+    if (!prompt_file.empty()) for (auto& p : read_prompt_file(prompt_file)) prompts.push_back(p);
+    const int sources = !prompts.empty() + !interpolate.empty() + !condition.empty();
+    if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
+
+    const torch::Device device(device_name(select_device(common.device)));
+    DiffusionModel model(model_dir, device);
+    const Head head = load_configured_head(HeadConfig{});
+    const int P = model.config().guide_resolution;
+    const ScalpMap guides = guide_scalp(head, P);
+
+    // One row per output: its condition, its label and its noise stream.
+    TextCondition cond;
+    std::vector<std::string> labels;
+    std::vector<std::uint64_t> noise_ids;
+    if (!interpolate.empty()) {
+      cond = interpolate_conditions(model.encode({interpolate[0]}), model.encode({interpolate[1]}), states);
+      for (int k = 0; k < states; ++k) {
+        labels.push_back(interpolate[0] + " -> " + interpolate[1] + " " + std::to_string(k) + "/" + std::to_string(states - 1));
+        noise_ids.push_back(0);
+      }
+    } else {
+      std::vector<TextCondition> rows;
+      if (!condition.empty()) {
+        const TextCondition c = load_condition_file(condition).to(device);
+        if (c.dim() != model.context_dim())
+          throw ConfigError(condition + ": " + std::to_string(c.dim()) + "-d condition, the model wants " + std::to_string(model.context_dim()));
+        prompts = {fs::path(condition).stem().string()};
+        rows.push_back(c);
+      } else {
+        for (const auto& p : prompts) rows.push_back(model.encode({p}));
+      }
+      std::vector<TextCondition> expanded;
+      for (std::size_t p = 0; p < prompts.size(); ++p)
+        for (int i = 0; i < n; ++i) {
+          expanded.push_back(rows[p]);
+          labels.push_back(prompts[p]);
+          noise_ids.push_back(static_cast<std::uint64_t>(p) * 1000003u + static_cast<std::uint64_t>(i));
+        }
+      cond = concat_conditions(expanded);
+    }
+
+    GenerateOptions g;
+    g.steps = steps;
+    g.cfg_scale = cfg;
+    g.seed = common.seed;
+    g.sampler = so;
+    g.batch = batch;
+    Progress bar("denoise", cond.batch() * evaluations_per_sample(so.sampler, steps));
+    const torch::Tensor z = sample_latents(*model.net(), cond, noise_ids, g, [&](std::int64_t done, std::int64_t) { bar.set(done); });
+    bar.done();
+
+    const ScalpMap target = strands > 0 || resolution
+                                ? load_or_build_scalp_map(head.scalp, resolution ? resolution : resolution_for_strands(head.scalp, strands),
+                                                          head_fingerprint(head))
+                                : ScalpMap{};
+    fs::create_directories(out);
+    for (std::int64_t i = 0; i < z.size(0); ++i) {
+      const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
+      const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
+      uo.seed = derive_seed(common.seed, "upsample", noise_ids[static_cast<std::size_t>(i)]);
+      const Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands)
+                                     : guide_strands;
+      char name[32];
+      std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));
+      const auto files = write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,
+                                               {{"prompt", labels[static_cast<std::size_t>(i)]}, {"seed", std::to_string(common.seed)}});
+      spdlog::info("{}: \"{}\" — {} strands → {}", name, labels[static_cast<std::size_t>(i)], dense.num_strands(), files.front().string());
+    }
+    spdlog::info("wrote {} hairstyle(s) to {}", z.size(0), out);
+    return 0;
+  });
+}

@@ -1,0 +1,214 @@
+#include "haar/diffusion/diffusion_model.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <sstream>
+
+#include "haar/core/atomic_file.h"
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/safetensors.h"
+#include "haar/models/module_state.h"
+#include "haar/text/precomputed_embeddings.h"
+#include "haar/text/tokenizer.h"
+#include "haar/text/torchscript_encoder.h"
+
+namespace fs = std::filesystem;
+
+namespace haar {
+namespace {
+
+const std::vector<std::string> kTextSources = {"transformer", "precomputed", "torchscript"};
+const std::vector<std::string> kWeightings = {"soft_min_snr", "min_snr", "snr", "uniform"};
+
+std::string text_source_name(TextSource s) { return kTextSources[static_cast<std::size_t>(s)]; }
+
+edm::Weighting weighting_from(const std::string& s) {
+  if (s == "min_snr") return edm::Weighting::MinSnr;
+  if (s == "snr") return edm::Weighting::Snr;
+  if (s == "uniform") return edm::Weighting::Uniform;
+  return edm::Weighting::SoftMinSnr;
+}
+
+YAML::Node ints(const std::vector<int>& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (int x : v) n.push_back(x);
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+
+}  // namespace
+
+DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
+  DiffusionModelConfig m;
+  m.unet = read_unet_options(c.section("unet"));
+  {
+    ConfigReader t = c.section("text");
+    const std::string source = t.get_choice("encoder", "transformer", kTextSources);
+    m.text = static_cast<TextSource>(std::find(kTextSources.begin(), kTextSources.end(), source) - kTextSources.begin());
+    m.vocab = t.get<std::string>("vocab", "");
+    m.transformer = read_text_transformer_options(t);
+    m.embeddings = t.get<std::string>("embeddings", "");
+    m.torchscript = t.get<std::string>("module", "");
+    m.max_tokens = m.transformer.max_length;
+    if (m.text == TextSource::Transformer && m.transformer.width != m.unet.context_dim)
+      t.fail("width", "the text transformer's width " + std::to_string(m.transformer.width) +
+                          " must equal unet.context_dim " + std::to_string(m.unet.context_dim));
+    if (m.text == TextSource::Precomputed && m.embeddings.empty())
+      t.fail("embeddings", "the precomputed text source needs an embeddings file (docs/dataset.md)");
+    if (m.text == TextSource::TorchScript && (m.torchscript.empty() || m.vocab.empty()))
+      t.fail("module", "the torchscript text source needs `module` (a scripted encoder) and `vocab`");
+    t.finish();
+  }
+  {
+    ConfigReader d = c.section("denoiser");
+    m.denoiser.sigma_data = d.get_in_range("sigma_data", m.denoiser.sigma_data, 1e-6, 1e6);
+    m.denoiser.weighting = weighting_from(d.get_choice("weighting", "soft_min_snr", kWeightings));
+    m.denoiser.min_snr_gamma = d.get_in_range("min_snr_gamma", m.denoiser.min_snr_gamma, 1e-6, 1e6);
+    d.finish();
+  }
+  {
+    ConfigReader l = c.section("latents");
+    m.guide_resolution = l.get_in_range("guide_resolution", m.guide_resolution, 4, 256);
+    m.latent_scale = l.get_in_range("scale", 0.0, 0.0, 1e6);
+    l.finish();
+  }
+  if (m.unet.in_channels != m.unet.out_channels) c.fail("unet", "in_channels and out_channels must both be the VAE's latent size");
+  const int levels = static_cast<int>(m.unet.channel_mult.size());
+  if (m.guide_resolution % (1 << (levels - 1)))
+    c.fail("latents", "guide_resolution " + std::to_string(m.guide_resolution) + " must be divisible by 2^(levels−1) = " +
+                          std::to_string(1 << (levels - 1)));
+  c.finish();
+  return m;
+}
+
+std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
+  YAML::Node root;
+  YAML::Node u = root["unet"];
+  u["in_channels"] = m.unet.in_channels;
+  u["out_channels"] = m.unet.out_channels;
+  u["model_channels"] = m.unet.model_channels;
+  u["num_res_blocks"] = m.unet.num_res_blocks;
+  u["attention_resolutions"] = ints(m.unet.attention_resolutions);
+  u["channel_mult"] = ints(m.unet.channel_mult);
+  u["num_heads"] = m.unet.num_heads;
+  u["transformer_depth"] = m.unet.transformer_depth;
+  u["context_dim"] = m.unet.context_dim;
+  u["sigma_embedding"] = m.unet.quarter_log_sigma ? "quarter_log" : "raw";
+  YAML::Node t = root["text"];
+  t["encoder"] = text_source_name(m.text);
+  t["vocab"] = m.vocab;
+  t["width"] = m.transformer.width;
+  t["layers"] = m.transformer.layers;
+  t["heads"] = m.transformer.heads;
+  t["max_length"] = m.transformer.max_length;
+  t["embeddings"] = m.embeddings;
+  t["module"] = m.torchscript;
+  YAML::Node d = root["denoiser"];
+  d["sigma_data"] = m.denoiser.sigma_data;
+  d["weighting"] = kWeightings[static_cast<std::size_t>(m.denoiser.weighting)];
+  d["min_snr_gamma"] = m.denoiser.min_snr_gamma;
+  YAML::Node l = root["latents"];
+  l["guide_resolution"] = m.guide_resolution;
+  l["scale"] = m.latent_scale;
+  YAML::Emitter out;
+  out << root;
+  return out.c_str();
+}
+
+HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t vocab_size) : config_(c) {
+  unet = register_module("unet", UNet(c.unet));
+  if (c.text == TextSource::Transformer) {
+    TextTransformerOptions o = c.transformer;
+    o.vocab_size = vocab_size;
+    text = register_module("text", TextTransformer(o));
+  }
+}
+
+torch::Tensor HaarDiffusionImpl::denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c) {
+  return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser);
+}
+
+torch::Tensor HaarDiffusionImpl::loss(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
+                                      const TextCondition& c, const torch::Tensor& mask) {
+  return denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser);
+}
+
+TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPieceTokenizer& tokenizer,
+                                      const std::vector<std::string>& prompts, torch::Device device) {
+  const TokenBatch b = tokenizer.batch(prompts, text.options().max_length);
+  return text.forward(b.ids.to(device), b.mask.to(device));
+}
+
+DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_(dir), device_(device) {
+  const fs::path yaml = dir / "model.yaml";
+  if (!fs::exists(yaml))
+    throw IoError(dir.string() + ": not a haar diffusion model directory (no model.yaml); train one with train_diffusion");
+  ConfigReader root = ConfigReader::from_file(yaml);
+  config_ = read_diffusion_model_config(root.section("model", true));
+  root.finish();
+  if (config_.latent_scale <= 0) throw IoError(yaml.string() + ": model.latents.scale must be positive");
+  std::int64_t vocab_size = 0;
+  if (config_.text != TextSource::Precomputed) {
+    tokenizer_ = std::make_unique<WordPieceTokenizer>(dir / "vocab.txt");
+    vocab_size = tokenizer_->size();
+  }
+  if (config_.text == TextSource::Precomputed)
+    embeddings_ = std::make_unique<PrecomputedEmbeddings>(dir / "embeddings.safetensors");
+  if (config_.text == TextSource::TorchScript)
+    torchscript_ = std::make_unique<TorchScriptTextEncoder>(dir / "text_encoder.pt", device);
+  net_ = HaarDiffusion(config_, vocab_size);
+  const fs::path weights = dir / "diffusion.safetensors";
+  restore_state(*net_, read_safetensors(weights), "", weights);
+  net_->to(device);
+  net_->eval();
+  vae_ = load_strand_vae(dir / "vae.safetensors");
+  vae_->to(device);
+  vae_->eval();
+  if (vae_->options().latent != config_.unet.in_channels)
+    throw IoError(dir.string() + ": the VAE's latent size " + std::to_string(vae_->options().latent) +
+                  " differs from the U-Net's " + std::to_string(config_.unet.in_channels) + " channels");
+}
+
+DiffusionModel::~DiffusionModel() = default;
+DiffusionModel::DiffusionModel(DiffusionModel&&) noexcept = default;
+
+TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
+  for (const auto& p : prompts)
+    if (p.find_first_not_of(" \t\r\n") == std::string::npos) throw ConfigError("empty prompt; describe the hairstyle, e.g. \"long wavy hair\"");
+  torch::NoGradGuard no_grad;
+  switch (config_.text) {
+    case TextSource::Transformer: return encode_with_transformer(*net_->text, *tokenizer_, prompts, device_);
+    case TextSource::Precomputed: return embeddings_->lookup(prompts).to(device_);
+    case TextSource::TorchScript: {
+      const TokenBatch b = tokenizer_->batch(prompts, config_.max_tokens);
+      return torchscript_->encode(b.ids.to(device_), b.mask.to(device_));
+    }
+  }
+  throw ShapeError("unknown text source");
+}
+
+void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema, const fs::path& vae_file,
+                          const fs::path& vocab_file) {
+  fs::create_directories(dir);
+  write_safetensors(dir / "diffusion.safetensors", named_state(ema), {{"haar.kind", "diffusion"}});
+  const auto copy_in = [&](const fs::path& from, const std::string& name) {
+    const fs::path to = dir / name;
+    if (fs::exists(to) && fs::equivalent(from, to)) return;
+    write_path_atomic(to, [&](const fs::path& tmp) { fs::copy_file(from, tmp, fs::copy_options::overwrite_existing); });
+  };
+  // The directory is self-contained: the stored config names its own copies.
+  DiffusionModelConfig stored = c;
+  copy_in(vae_file, "vae.safetensors");
+  if (c.text != TextSource::Precomputed) copy_in(vocab_file, stored.vocab = "vocab.txt");
+  if (c.text == TextSource::Precomputed) copy_in(c.embeddings, stored.embeddings = "embeddings.safetensors");
+  if (c.text == TextSource::TorchScript) copy_in(c.torchscript, stored.torchscript = "text_encoder.pt");
+  write_file_atomic(dir / "model.yaml", [&](std::ostream& out) {
+    out << "# haar diffusion model (written by train_diffusion). Keys: docs/config.md#diffusion\nmodel:\n";
+    std::istringstream body(diffusion_model_yaml(stored));
+    for (std::string line; std::getline(body, line);) out << "  " << line << '\n';
+  }, false);
+}
+
+}  // namespace haar

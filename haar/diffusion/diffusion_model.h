@@ -1,0 +1,107 @@
+#pragma once
+// The text-conditioned latent diffusion model as a unit: the U-Net (with EDM preconditioning), the text
+// source, the latent normalisation and the strand VAE whose latent space it works in. A model directory
+// (what train_diffusion writes and haar_sample/haar_edit/haar_eval read) holds
+//   model.yaml              the `model:` section it was trained with, plus latents.scale
+//   diffusion.safetensors   EMA weights of the U-Net ("unet.…") and of the text transformer ("text.…")
+//   vae.safetensors         the strand VAE
+//   vocab.txt               WordPiece vocabulary (transformer and torchscript text sources)
+//   text_encoder.pt         TorchScript text encoder (torchscript source only)
+//   embeddings.safetensors  caption embeddings (precomputed source only)
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "haar/diffusion/denoiser.h"
+#include "haar/models/strand_vae.h"
+#include "haar/models/unet.h"
+#include "haar/text/text_condition.h"
+#include "haar/text/text_transformer.h"
+
+namespace haar {
+
+class ConfigReader;
+class WordPieceTokenizer;
+class PrecomputedEmbeddings;
+class TorchScriptTextEncoder;
+
+enum class TextSource { Transformer, Precomputed, TorchScript };
+
+struct DiffusionModelConfig {
+  UNetOptions unet;
+  TextSource text = TextSource::Transformer;
+  TextTransformerOptions transformer;  // text = transformer
+  std::string vocab;                   // vocab.txt; empty = built from the dataset's captions (training)
+  std::string embeddings;              // text = precomputed: caption embeddings file
+  std::string torchscript;             // text = torchscript: scripted encoder file
+  int max_tokens = 64;                 // tokenizer truncation (torchscript)
+  DenoiserOptions denoiser;
+  int guide_resolution = 32;  // P: the latent map is P×P guide texels
+  double latent_scale = 1.0;  // latents·scale have standard deviation σ_data (measured at training)
+};
+
+// Reads (and finishes) a `model:` section (unet, text, denoiser, latents).
+DiffusionModelConfig read_diffusion_model_config(ConfigReader section);
+// The `model:` section as YAML (what model.yaml stores).
+std::string diffusion_model_yaml(const DiffusionModelConfig& c);
+
+// The trainable network: U-Net plus, for the transformer source, the jointly trained text encoder.
+class HaarDiffusionImpl : public torch::nn::Module {
+ public:
+  HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t vocab_size);
+  UNet unet{nullptr};
+  TextTransformer text{nullptr};
+  const DiffusionModelConfig& config() const { return config_; }
+
+  // D(x; σ, c) for x [B, C, P, P] (normalised latents), sigma [B].
+  torch::Tensor denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c);
+  // The masked, weighted EDM loss (denoiser.h).
+  torch::Tensor loss(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma, const TextCondition& c,
+                     const torch::Tensor& mask);
+
+ private:
+  DiffusionModelConfig config_;
+};
+TORCH_MODULE(HaarDiffusion);
+
+// A loaded model directory, ready to turn prompts into conditions and denoise.
+class DiffusionModel {
+ public:
+  DiffusionModel(const std::filesystem::path& dir, torch::Device device);
+  ~DiffusionModel();
+  DiffusionModel(DiffusionModel&&) noexcept;
+
+  const std::filesystem::path& dir() const { return dir_; }
+  const DiffusionModelConfig& config() const { return config_; }
+  HaarDiffusion& net() { return net_; }
+  StrandVAE& vae() { return vae_; }
+  torch::Device device() const { return device_; }
+
+  // Conditions of prompts (empty prompts are refused with ConfigError).
+  TextCondition encode(const std::vector<std::string>& prompts);
+  std::int64_t context_dim() const { return config_.unet.context_dim; }
+
+ private:
+  std::filesystem::path dir_;
+  DiffusionModelConfig config_;
+  torch::Device device_;
+  HaarDiffusion net_{nullptr};
+  StrandVAE vae_{nullptr};
+  std::unique_ptr<WordPieceTokenizer> tokenizer_;
+  std::unique_ptr<PrecomputedEmbeddings> embeddings_;
+  std::unique_ptr<TorchScriptTextEncoder> torchscript_;
+};
+
+// Text of prompts through a tokenizer and the model's text transformer (training and sampling share it).
+TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPieceTokenizer& tokenizer,
+                                      const std::vector<std::string>& prompts, torch::Device device);
+
+// Writes a model directory atomically enough for readers: each file is replaced atomically; model.yaml
+// last, so a directory with model.yaml is complete.
+void save_diffusion_model(const std::filesystem::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema,
+                          const std::filesystem::path& vae_file, const std::filesystem::path& vocab_file);
+
+}  // namespace haar

@@ -1,0 +1,68 @@
+#include "haar/diffusion/generate.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "haar/core/error.h"
+#include "haar/core/rng.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/edm.h"
+
+namespace haar {
+
+torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
+                             const GenerateOptions& o, const SampleProgressFn& progress) {
+  const std::int64_t n = cond.batch();
+  if (static_cast<std::int64_t>(noise_ids.size()) != n)
+    throw ShapeError("sample_latents: " + std::to_string(noise_ids.size()) + " noise ids for " + std::to_string(n) + " conditions");
+  if (o.steps < 1) throw ConfigError("sampling needs at least 1 step");
+  torch::InferenceMode inference;
+  const int C = net.config().unet.in_channels, P = net.config().guide_resolution;
+  const torch::Device device = cond.context.device();
+  const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
+  const std::int64_t total = n * evaluations_per_sample(o.sampler.sampler, o.steps);
+  std::int64_t done = 0;
+
+  std::vector<torch::Tensor> out;
+  const std::int64_t B = std::max(1, o.batch);
+  for (std::int64_t start = 0; start < n; start += B) {
+    const std::int64_t stop = std::min(n, start + B), b = stop - start;
+    // Noise is drawn on the CPU from one generator per sample, so CPU and CUDA runs start alike.
+    std::vector<at::Generator> gens;
+    for (std::int64_t i = start; i < stop; ++i)
+      gens.push_back(at::make_generator<at::CPUGeneratorImpl>(derive_seed(o.seed, "sample", noise_ids[static_cast<std::size_t>(i)])));
+    const auto draw = [&] {
+      std::vector<torch::Tensor> rows;
+      for (auto& g : gens) rows.push_back(torch::randn({C, P, P}, g, torch::kFloat));
+      return torch::stack(rows).to(device);
+    };
+    const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
+    const TextCondition c = select_rows(cond, index);
+    const TextCondition pair = concat_conditions({c, null_condition(b, cond.dim(), device)});
+    const DenoiseFn denoise = classifier_free_guidance(
+        [&](const torch::Tensor& x2, double sigma) {
+          const torch::Tensor s = torch::full({x2.size(0)}, sigma, x2.options());
+          const torch::Tensor d = net.denoise(x2, s, pair);
+          done += b;
+          if (progress) progress(done, total);
+          return d;
+        },
+        o.cfg_scale);
+    torch::Tensor x = draw() * sigmas.front();
+    out.push_back(sample(denoise, x, sigmas, [&](int) { return draw(); }, o.sampler));
+  }
+  return torch::cat(out);
+}
+
+ScalpMap guide_scalp(const Head& head, int P) { return load_or_build_scalp_map(head.scalp, P, head_fingerprint(head)); }
+
+LatentMap guide_latent_map(const torch::Tensor& normalised, double latent_scale, const ScalpMap& guides) {
+  if (normalised.dim() != 3 || normalised.size(1) != guides.T || normalised.size(2) != guides.T)
+    throw ShapeError("guide latents must be [C, " + std::to_string(guides.T) + ", " + std::to_string(guides.T) + "], got " +
+                     c10::str(normalised.sizes()));
+  const std::vector<std::int32_t> valid = guides.valid_texels();
+  const torch::Tensor index = torch::tensor(std::vector<std::int64_t>(valid.begin(), valid.end()), torch::kLong);
+  const torch::Tensor mask = torch::zeros({guides.T * guides.T}, torch::kBool).index_fill_(0, index, true).view({guides.T, guides.T});
+  return {(normalised.to(torch::kCPU, torch::kFloat) / latent_scale) * mask.to(torch::kFloat), mask};
+}
+
+}  // namespace haar

@@ -1,0 +1,44 @@
+#pragma once
+// Text → hairstyle with a trained model: seeded initial noise, the σ schedule, the sampler with batched
+// classifier-free guidance, and decoding of the guide latents into world-space strands on the head.
+// Shared by haar_sample, the training previews, haar_edit and haar_eval.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "haar/diffusion/sampling.h"
+#include "haar/geometry/head.h"
+#include "haar/geometry/scalp.h"
+#include "haar/models/latent_map.h"
+#include "haar/text/text_condition.h"
+
+namespace haar {
+
+class DiffusionModel;
+class HaarDiffusionImpl;
+
+struct GenerateOptions {
+  int steps = 50;  // σ levels of the Karras schedule (network evaluations per sample for Euler methods)
+  double sigma_min = 0.01, sigma_max = 80.0, rho = 7.0;
+  SamplerOptions sampler;
+  double cfg_scale = 1.5;
+  std::uint64_t seed = 0;
+  int batch = 8;  // samples denoised together (each is two rows with CFG)
+};
+
+// Sample i of a run draws all its noise (initial and ancestral) from stream (seed, "sample", noise_id[i]):
+// the result does not depend on batch size or on the other samples, and rows with equal noise ids share
+// noise (interpolation). Returns normalised latents [N, C, P, P].
+using SampleProgressFn = std::function<void(std::int64_t done_evaluations, std::int64_t total_evaluations)>;
+torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
+                             const GenerateOptions& options, const SampleProgressFn& progress = {});
+
+// The guide grid of a model: the P×P scalp raster, whose valid texels hold the guide strands.
+ScalpMap guide_scalp(const Head& head, int P);
+
+// Latents [C, P, P] of the model's normalised space → a LatentMap of raw VAE latents on the guide grid.
+LatentMap guide_latent_map(const torch::Tensor& normalised, double latent_scale, const ScalpMap& guides);
+
+}  // namespace haar

@@ -1,0 +1,90 @@
+#include "haar/diffusion/hairstyle_files.h"
+
+#include <sstream>
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/safetensors.h"
+#include "haar/io/hair_io.h"
+#include "haar/render/contact_sheet.h"
+#include "haar/render/strand_renderer.h"
+
+namespace fs = std::filesystem;
+
+namespace haar {
+namespace {
+const std::vector<std::string> kFormats = {"data", "hair", "ply", "obj", "bin", "usda", "png"};
+}
+
+std::vector<std::string> parse_output_formats(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  for (std::string f; std::getline(ss, f, ',');) {
+    f.erase(0, f.find_first_not_of(' '));
+    f.erase(f.find_last_not_of(' ') + 1);
+    if (f.empty()) continue;
+    if (std::find(kFormats.begin(), kFormats.end(), f) == kFormats.end()) {
+      const std::string near = closest_match(f, kFormats);
+      throw ConfigError("--formats: unknown format '" + f + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
+                        " (choose from data, hair, ply, obj, bin, usda, png)");
+    }
+    out.push_back(f);
+  }
+  if (out.empty()) throw ConfigError("--formats: give at least one format, e.g. data,png");
+  return out;
+}
+
+Image hairstyle_preview(const Strands& hair, const Head& head, int size, const std::string& label) {
+  RenderOptions o;
+  o.width = o.height = size;
+  std::vector<Image> views;
+  for (View v : {View::Front, View::Right, View::Back}) {
+    o.view = v;
+    views.push_back(render_hair(hair, &head.mesh, o));
+  }
+  SheetOptions so;
+  so.columns = 3;
+  return contact_sheet(views, {label, "side", "back"}, so);
+}
+
+std::vector<fs::path> write_hairstyle_files(const fs::path& stem, const Strands& dense, const Strands& guides,
+                                            const LatentMap& latents, const Head& head, const std::vector<std::string>& formats,
+                                            const std::map<std::string, std::string>& metadata) {
+  std::vector<fs::path> written;
+  const auto with_ext = [&](const std::string& suffix) { return fs::path(stem.string() + suffix); };
+  for (const std::string& f : formats) {
+    if (f == "png") continue;
+    const fs::path p = with_ext("." + f);
+    write_hair(p, dense);
+    written.push_back(p);
+  }
+  const fs::path gp = with_ext("_guides.ply");
+  write_hair(gp, guides);
+  written.push_back(gp);
+  const fs::path lp = with_ext("_latent.safetensors");
+  Metadata meta(metadata.begin(), metadata.end());
+  meta["haar.kind"] = "latent_map";
+  write_safetensors(lp, {{"latents", latents.latents.to(torch::kCPU, torch::kFloat)}, {"mask", latents.mask.to(torch::kCPU, torch::kUInt8)}}, meta);
+  written.push_back(lp);
+  if (std::find(formats.begin(), formats.end(), "png") != formats.end()) {
+    const fs::path pp = with_ext(".png");
+    const auto it = metadata.find("prompt");
+    write_png(pp, hairstyle_preview(dense, head, 512, it == metadata.end() ? stem.filename().string() : it->second));
+    written.push_back(pp);
+  }
+  return written;
+}
+
+LatentMap read_latent_file(const fs::path& path) {
+  Metadata meta;
+  const TensorMap t = read_safetensors(path, &meta);
+  const auto l = t.find("latents"), m = t.find("mask");
+  if (meta["haar.kind"] != "latent_map" || l == t.end() || m == t.end())
+    throw IoError(path.string() + ": not a haar latent map (want `latents` [C,P,P] and `mask` [P,P], as haar_sample writes)");
+  if (l->second.dim() != 3 || m->second.dim() != 2 || l->second.size(1) != m->second.size(0) || l->second.size(2) != m->second.size(1))
+    throw IoError(path.string() + ": latents " + c10::str(l->second.sizes()) + " and mask " + c10::str(m->second.sizes()) +
+                  " do not match ([C,P,P] and [P,P])");
+  return {l->second.to(torch::kFloat), m->second.to(torch::kBool)};
+}
+
+}  // namespace haar

@@ -1,0 +1,42 @@
+#pragma once
+// Samplers of the probability-flow / reverse SDE on a σ schedule (k-diffusion's sampling.py; Karras et
+// al. 2022): Euler-ancestral (the paper's), Euler, Heun (EDM's 2nd order) and DPM-Solver++(2M), plus
+// classifier-free guidance with the conditional and unconditional passes in one batch.
+#include <torch/torch.h>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace haar {
+
+enum class Sampler { EulerAncestral, Euler, Heun, DpmPp2M };
+Sampler sampler_from_string(const std::string& name);  // euler_a | euler | heun | dpmpp_2m; ConfigError otherwise
+std::string to_string(Sampler s);
+
+// D(x; σ): the denoised (x0) prediction for x [B, …] at one noise level σ.
+using DenoiseFn = std::function<torch::Tensor(const torch::Tensor& x, double sigma)>;
+// Fresh N(0, I) noise like x for step i (ancestral samplers); must be reproducible per sample.
+using NoiseFn = std::function<torch::Tensor(int step)>;
+// Called after each step with (step, steps).
+using StepFn = std::function<void(int step, int steps)>;
+
+struct SamplerOptions {
+  Sampler sampler = Sampler::EulerAncestral;
+  double eta = 1.0;  // ancestral noise scale (η = 1 in the reference)
+};
+
+// Denoiser evaluations of one sample over `steps` σ levels (Heun's last step is a plain Euler step).
+int evaluations_per_sample(Sampler s, int steps);
+
+// Integrates from x = σ_0·ε down the schedule `sigmas` (ending in 0, as karras_sigmas gives).
+torch::Tensor sample(const DenoiseFn& denoise, torch::Tensor x, const std::vector<double>& sigmas, const NoiseFn& noise,
+                     const SamplerOptions& options, const StepFn& on_step = {});
+
+// Guidance on the denoised prediction, as the reference: D = D_u + g·(D_c − D_u) for g > 0, D_u for
+// g ≤ 0 (so g = 1 is purely conditional). `both` evaluates [x; x] against [cond; uncond] in one batch
+// and returns [D_c; D_u].
+using PairDenoiseFn = std::function<torch::Tensor(const torch::Tensor& x2, double sigma)>;
+DenoiseFn classifier_free_guidance(const PairDenoiseFn& both, double scale);
+
+}  // namespace haar

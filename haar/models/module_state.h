@@ -1,0 +1,20 @@
+#pragma once
+// A module's parameters and buffers as a name → tensor map and back: what model files (safetensors) and
+// training checkpoints store.
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <string>
+
+#include "haar/core/safetensors.h"
+
+namespace haar {
+
+// Detached parameters and buffers, named as named_parameters() gives them, each prefixed.
+TensorMap named_state(torch::nn::Module& m, const std::string& prefix = "");
+
+// Copies prefix+name of `tensors` into every parameter and buffer of `m`. A missing tensor or a shape
+// mismatch throws IoError naming `file` and the tensor (the model was configured differently).
+void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const std::filesystem::path& file);
+
+}  // namespace haar

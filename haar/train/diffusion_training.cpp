@@ -1,0 +1,300 @@
+#include "haar/train/diffusion_training.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+#include "haar/core/atomic_file.h"
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/rng.h"
+#include "haar/data/dataset.h"
+#include "haar/data/latent_store.h"
+#include "haar/diffusion/edm.h"
+#include "haar/diffusion/generate.h"
+#include "haar/render/contact_sheet.h"
+#include "haar/render/image.h"
+#include "haar/render/strand_renderer.h"
+#include "haar/text/precomputed_embeddings.h"
+#include "haar/text/tokenizer.h"
+#include "haar/text/torchscript_encoder.h"
+
+namespace fs = std::filesystem;
+
+namespace haar {
+namespace {
+
+const std::vector<std::string> kDefaultPreviewPrompts = {"short straight hair", "long straight hair", "long curly hair",
+                                                         "medium wavy hair with bangs"};
+
+DiffusionDataConfig read_data_config(ConfigReader c) {
+  DiffusionDataConfig d;
+  d.dataset = c.get<std::string>("dataset");
+  d.latents = c.get<std::string>("latents", "");
+  d.batch_size = c.get_in_range("batch_size", d.batch_size, 1, 1 << 16);
+  d.max_train_hairstyles = c.get_in_range("max_train_hairstyles", d.max_train_hairstyles, 0, 1 << 30);
+  d.max_val_hairstyles = c.get_in_range("max_val_hairstyles", d.max_val_hairstyles, 0, 1 << 30);
+  d.condition_dropout = c.get_in_range("condition_dropout", d.condition_dropout, 0.0, 1.0);
+  d.sigma_density = c.get_choice("sigma_density", "cosine_interpolated", {"cosine_interpolated", "log_normal"}) == "log_normal"
+                        ? SigmaDensity::LogNormal
+                        : SigmaDensity::CosineInterpolated;
+  d.sigma_min = c.get_in_range("sigma_min", d.sigma_min, 1e-6, 1e6);
+  d.sigma_max = c.get_in_range("sigma_max", d.sigma_max, 1e-6, 1e6);
+  d.p_mean = c.get_in_range("p_mean", d.p_mean, -20.0, 20.0);
+  d.p_std = c.get_in_range("p_std", d.p_std, 1e-3, 20.0);
+  if (d.sigma_min >= d.sigma_max) c.fail("sigma_min", "must be below sigma_max");
+  c.finish();
+  return d;
+}
+
+DiffusionPreviewConfig read_preview_config(ConfigReader c) {
+  DiffusionPreviewConfig p;
+  p.prompts = c.get<std::vector<std::string>>("prompts", kDefaultPreviewPrompts);
+  p.steps = c.get_in_range("steps", p.steps, 1, 1000);
+  p.cfg_scale = c.get_in_range("cfg_scale", p.cfg_scale, -100.0, 100.0);
+  for (const auto& s : p.prompts)
+    if (s.find_first_not_of(" \t") == std::string::npos) c.fail("prompts", "empty prompt");
+  c.finish();
+  return p;
+}
+
+// Training captions of a split, flattened: caption k belongs to hairstyle owner[k].
+struct CaptionTable {
+  std::vector<std::string> text;
+  std::vector<std::int64_t> first, count;  // per hairstyle
+};
+
+// The conditions of every caption, computed per batch from a table of tokens (transformer: the text
+// encoder is trained, so it must run inside the step) or looked up once (frozen sources).
+class ConditionSource {
+ public:
+  ConditionSource(const DiffusionModelConfig& m, const CaptionTable& captions, const fs::path& vocab, torch::Device device)
+      : source_(m.text), device_(device) {
+    if (m.text == TextSource::Precomputed) {
+      fixed_ = PrecomputedEmbeddings(m.embeddings).lookup(captions.text);
+    } else {
+      const WordPieceTokenizer tok(vocab);
+      tokens_ = tok.batch(captions.text, m.transformer.max_length);
+      if (m.text == TextSource::TorchScript) {
+        TorchScriptTextEncoder enc(m.torchscript, device);
+        fixed_ = enc.encode(tokens_.ids.to(device), tokens_.mask.to(device));
+        if (fixed_.dim() != m.unet.context_dim)
+          throw ConfigError(m.torchscript + ": the text encoder gives " + std::to_string(fixed_.dim()) +
+                            "-d tokens but unet.context_dim is " + std::to_string(m.unet.context_dim));
+      }
+    }
+    if (fixed_.context.defined()) fixed_ = fixed_.to(device);
+  }
+  TextCondition rows(HaarDiffusionImpl& net, const torch::Tensor& index) const {
+    if (source_ != TextSource::Transformer) return select_rows(fixed_, index.to(device_));
+    torch::Tensor ids = tokens_.ids.index_select(0, index), mask = tokens_.mask.index_select(0, index);
+    const std::int64_t L = mask.any(0).nonzero().max().item<std::int64_t>() + 1;  // trim shared padding
+    return net.text->forward(ids.slice(1, 0, L).to(device_), mask.slice(1, 0, L).to(device_));
+  }
+
+ private:
+  TextSource source_;
+  torch::Device device_;
+  TokenBatch tokens_;
+  TextCondition fixed_;
+};
+
+struct SplitMaps {
+  torch::Tensor maps;  // [N, C, T, T] float16 (raw latents)
+  CaptionTable captions;
+};
+
+SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split split, int max_count) {
+  SplitMaps s;
+  std::vector<torch::Tensor> maps;
+  for (std::size_t i = 0; i < dataset.size(); ++i) {
+    const DatasetRecord& r = dataset.record(i);
+    if (r.split != split || r.captions.empty()) continue;
+    if (max_count > 0 && static_cast<int>(maps.size()) >= max_count) break;
+    maps.push_back(store.map(i).latents.to(torch::kHalf));
+    s.captions.first.push_back(static_cast<std::int64_t>(s.captions.text.size()));
+    s.captions.count.push_back(static_cast<std::int64_t>(r.captions.size()));
+    s.captions.text.insert(s.captions.text.end(), r.captions.begin(), r.captions.end());
+  }
+  if (!maps.empty()) s.maps = torch::stack(maps);
+  return s;
+}
+
+// Standard deviation of the in-scalp latents (over at most 256 hairstyles).
+double latent_std(const torch::Tensor& maps, const torch::Tensor& mask) {
+  const torch::Tensor m = maps.slice(0, 0, 256).to(torch::kFloat);
+  return m.permute({0, 2, 3, 1}).index({torch::indexing::Slice(), mask}).std().item<double>();
+}
+
+Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, const fs::path& vocab, StrandVAEImpl& vae,
+                    const Head& head, const ScalpMap& guides, torch::Device device, std::int64_t step) {
+  torch::NoGradGuard no_grad;
+  TextCondition cond;
+  if (c.model.text == TextSource::Transformer) {
+    cond = encode_with_transformer(*ema.text, WordPieceTokenizer(vocab), c.preview.prompts, device);
+  } else if (c.model.text == TextSource::Precomputed) {
+    cond = PrecomputedEmbeddings(c.model.embeddings).lookup(c.preview.prompts).to(device);
+  } else {
+    const TokenBatch b = WordPieceTokenizer(vocab).batch(c.preview.prompts, c.model.max_tokens);
+    cond = TorchScriptTextEncoder(c.model.torchscript, device).encode(b.ids.to(device), b.mask.to(device));
+  }
+  GenerateOptions g;
+  g.steps = c.preview.steps;
+  g.cfg_scale = c.preview.cfg_scale;
+  g.seed = c.train.seed;
+  std::vector<std::uint64_t> ids(c.preview.prompts.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
+  const torch::Tensor z = sample_latents(ema, cond, ids, g);
+  std::vector<Image> cells;
+  RenderOptions ro;
+  ro.width = ro.height = 320;
+  for (std::int64_t i = 0; i < z.size(0); ++i) {
+    const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.latent_scale, guides), device);
+    cells.push_back(render_hair(s, &head.mesh, ro));
+  }
+  std::vector<std::string> labels = c.preview.prompts;
+  labels.front() = "step " + std::to_string(step) + ": " + labels.front();
+  return contact_sheet(cells, labels, {});
+}
+
+}  // namespace
+
+DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
+  DiffusionTrainingConfig c;
+  c.data = read_data_config(root.section("data", true));
+  c.model = read_diffusion_model_config(root.section("model", true));
+  c.train = read_train_config(root.section("train"));
+  c.preview = read_preview_config(root.section("preview"));
+  c.head = read_head_config(root.section("head"));
+  root.finish();
+  c.resolved_yaml = root.resolved_yaml();
+  return c;
+}
+
+torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig& d, double sigma_data) {
+  const torch::Tensor uu = u.to(torch::kDouble);
+  if (d.sigma_density == SigmaDensity::LogNormal) {
+    // z = Φ⁻¹(u) = √2·erfinv(2u − 1)
+    const torch::Tensor z = torch::erfinv(uu * 2 - 1) * std::sqrt(2.0);
+    return (z * d.p_std + d.p_mean).exp().to(torch::kFloat);
+  }
+  // σ = σ_d·tan((1−u)·atan(σ_max/σ_d) + u·atan(σ_min/σ_d)), the vectorised edm::sigma_cosine_interpolated.
+  const double a = std::atan(d.sigma_max / sigma_data), b = std::atan(d.sigma_min / sigma_data);
+  return ((1 - uu) * a + uu * b).tan().mul(sigma_data).to(torch::kFloat);
+}
+
+std::pair<torch::Tensor, torch::Tensor> jitter_maps(const torch::Tensor& maps, const torch::Tensor& mask, const torch::Tensor& offsets,
+                                                    int P) {
+  const std::int64_t B = maps.size(0), C = maps.size(1), T = maps.size(2);
+  if (maps.dim() != 4 || maps.size(3) != T || T % P != 0 || mask.sizes() != torch::IntArrayRef{T, T} ||
+      offsets.sizes() != torch::IntArrayRef{B, P, P})
+    throw ShapeError("jitter_maps: expected maps [B, C, T, T], mask [T, T], offsets [B, P, P] with P dividing T; got " +
+                     c10::str(maps.sizes()) + ", " + c10::str(mask.sizes()) + ", " + c10::str(offsets.sizes()));
+  const std::int64_t k = T / P;
+  const torch::Tensor a = torch::arange(P, offsets.options()).view({1, P, 1}), col = torch::arange(P, offsets.options()).view({1, 1, P});
+  const torch::Tensor texel = ((a * k + offsets.div(k, "floor")) * T + col * k + offsets.remainder(k)).view({B, 1, P * P});
+  const torch::Tensor latents = maps.flatten(2).gather(2, texel.expand({B, C, P * P}).to(maps.device())).view({B, C, P, P});
+  const torch::Tensor m = mask.flatten().to(texel.device()).index({texel.flatten()}).view({B, 1, P, P});
+  return {latents, m};
+}
+
+bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir, bool resume, torch::Device device) {
+  DiffusionTrainingConfig c = c0;
+  if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
+    throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
+  const Dataset dataset(c.data.dataset);
+  const fs::path store_path = c.data.latents.empty() ? latent_store_path(c.data.dataset) : fs::path(c.data.latents);
+  if (!fs::exists(store_path))
+    throw IoError(store_path.string() + ": no latent store; make it with `haar_data encode --vae VAE " + c.data.dataset + "`");
+  const LatentStore store(store_path);
+  if (store.size() != dataset.size())
+    throw IoError(store_path.string() + " holds " + std::to_string(store.size()) + " maps for " + std::to_string(dataset.size()) +
+                  " hairstyles; re-run haar_data encode");
+  const int P = c.model.guide_resolution, T = store.T();
+  if (T % P) throw ConfigError("model.latents.guide_resolution " + std::to_string(P) + " must divide the latent store's T = " + std::to_string(T));
+  if (store.channels() != c.model.unet.in_channels)
+    throw ConfigError("model.unet.in_channels is " + std::to_string(c.model.unet.in_channels) + " but the latents have " +
+                      std::to_string(store.channels()) + " channels");
+
+  fs::create_directories(run_dir);
+  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << c.resolved_yaml << '\n'; }, false);
+  const SplitMaps train = load_split(dataset, store, Split::Train, c.data.max_train_hairstyles);
+  const SplitMaps val = load_split(dataset, store, Split::Val, c.data.max_val_hairstyles);
+  if (!train.maps.defined()) throw IoError(c.data.dataset + ": no captioned training hairstyles");
+  const torch::Tensor mask = store.map(0).mask;
+
+  fs::path vocab = c.model.vocab;
+  if (c.model.text != TextSource::Precomputed && vocab.empty()) {
+    vocab = run_dir / "vocab.txt";
+    if (!fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
+  }
+  std::int64_t vocab_size = c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(vocab).size();
+  if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / latent_std(train.maps, mask);
+  spdlog::info("hairstyles: {} for training, {} held out; latents T={} → guides {}×{}, scale {:.4f}", train.maps.size(0),
+               val.maps.defined() ? val.maps.size(0) : 0, T, P, P, c.model.latent_scale);
+
+  const ConditionSource conditions(c.model, train.captions, vocab, device);
+  Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(HaarDiffusion(c.model, vocab_size).ptr()); }, c.train,
+                  run_dir, device);
+  trainer.set_run_info(c.resolved_yaml + "\n# measured latent scale: " + std::to_string(c.model.latent_scale) + "\n");
+  if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
+  auto* model = dynamic_cast<HaarDiffusionImpl*>(&trainer.model());
+  auto* ema = dynamic_cast<HaarDiffusionImpl*>(&trainer.ema());
+  const torch::Tensor train_maps = train.maps.to(device);
+  const torch::Tensor first = torch::tensor(train.captions.first), count = torch::tensor(train.captions.count);
+  const std::int64_t N = train.maps.size(0), B = c.data.batch_size, k2 = (T / P) * (T / P);
+  const double sd = c.model.denoiser.sigma_data, scale = c.model.latent_scale;
+
+  const auto batch_loss = [&](HaarDiffusionImpl& net, const torch::Tensor& maps, const TextCondition& cond) {
+    const auto [x0, m] = jitter_maps(maps, mask, torch::randint(k2, {maps.size(0), P, P}, torch::kLong), P);
+    const std::int64_t b = x0.size(0);
+    // Stratified u: one draw per 1/b-wide stratum, in random order (lower variance than i.i.d.).
+    const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
+    const torch::Tensor sigma = training_sigmas(u, c.data, sd).to(device);
+    const torch::Tensor x = x0.to(torch::kFloat) * scale;
+    return net.loss(x, torch::randn_like(x), sigma, cond, m.to(device));
+  };
+
+  std::unique_ptr<ConditionSource> val_conditions;
+  if (val.maps.defined()) val_conditions = std::make_unique<ConditionSource>(c.model, val.captions, vocab, device);
+  // Held-out loss at fixed noise: comparable between steps because the seed is fixed.
+  trainer.set_validation([&](torch::nn::Module&, std::int64_t) -> std::map<std::string, double> {
+    if (!val.maps.defined()) return {};
+    torch::NoGradGuard no_grad;
+    torch::manual_seed(derive_seed(c.train.seed, "diffusion/val"));  // the next step reseeds for itself
+    double total = 0;
+    const std::int64_t n = val.maps.size(0);
+    for (std::int64_t s = 0; s < n; s += B) {
+      const std::int64_t e = std::min(n, s + B);
+      const torch::Tensor rows = torch::tensor(std::vector<std::int64_t>(val.captions.first.begin() + s, val.captions.first.begin() + e));
+      total += batch_loss(*ema, val.maps.slice(0, s, e).to(device), val_conditions->rows(*ema, rows)).item<double>() * static_cast<double>(e - s);
+    }
+    return {{"val_loss", total / static_cast<double>(n)}};
+  });
+
+  const Head head = load_configured_head(c.head);
+  const ScalpMap guides = guide_scalp(head, P);
+  StrandVAE vae = load_strand_vae(store.vae_file());
+  vae->to(device);
+  trainer.set_preview([&](torch::nn::Module&, std::int64_t step) {
+    write_png(run_dir / "preview.png", preview_sheet(*ema, c, vocab, *vae, head, guides, device, step));
+    return std::map<std::string, double>{};
+  });
+
+  const bool finished = trainer.run([&](std::int64_t, int) {
+    // The trainer seeded LibTorch for this step: hairstyles, captions, jitter, σ and noise are a function of (seed, step).
+    const torch::Tensor idx = torch::randint(N, {B}, torch::kLong);
+    const torch::Tensor caption = first.index({idx}) + (torch::rand({B}, torch::kDouble) * count.index({idx}).to(torch::kDouble)).to(torch::kLong);
+    TextCondition cond = conditions.rows(*model, caption);
+    cond = drop_condition(cond, (torch::rand({B}) < c.data.condition_dropout).to(device));
+    LossTerms terms;
+    terms["loss"] = batch_loss(*model, train_maps.index_select(0, idx.to(device)), cond);
+    return terms;
+  });
+  if (!finished) return false;
+  save_diffusion_model(run_dir / "model", c.model, *ema, store.vae_file(), vocab);
+  spdlog::info("model {}", (run_dir / "model").string());
+  return true;
+}
+
+}  // namespace haar

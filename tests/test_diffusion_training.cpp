@@ -1,0 +1,149 @@
+// The diffusion pipeline end to end at toy size: encode a tiny dataset → train_diffusion a few steps →
+// load the model directory → sample (seeded, per-sample streams) → upsample → decode → files. Plus the
+// training program's resume and its clear errors.
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/safetensors.h"
+#include "haar/data/latent_store.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/generate.h"
+#include "haar/diffusion/hairstyle_files.h"
+#include "haar/diffusion/upsample.h"
+#include "haar/geometry/scalp.h"
+#include "haar/train/diffusion_training.h"
+#include "test_util.h"
+#include "tiny_dataset.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TinyRun {
+  fs::path dir, data, run;
+  haar::Head head = haar::load_configured_head({});
+  haar::DiffusionTrainingConfig config;
+
+  explicit TinyRun(const std::string& name, int steps = 8) {
+    dir = haar::testing::test_dir(name);
+    data = haar::testing::tiny_dataset(dir, 5, 800);
+    run = dir / "run";
+    // A random tiny VAE is enough to exercise every shape and file; its latents are the data.
+    torch::manual_seed(7);
+    haar::StrandVAEOptions vo;
+    vo.encoder = "conv";
+    vo.decoder = "mlp";
+    vo.latent = 16;
+    vo.encoder_width = 32;
+    vo.decoder_width = 64;
+    vo.decoder_layers = 2;
+    haar::StrandVAE vae(vo);
+    vae->eval();
+    haar::save_strand_vae(dir / "vae.safetensors", vae);
+    const haar::Dataset d(data);
+    const haar::ScalpMap scalp = haar::load_or_build_scalp_map(head.scalp, 16, haar::head_fingerprint(head), dir / "cache");
+    haar::encode_dataset(d, scalp, *vae, dir / "vae.safetensors", {}, torch::kCPU);
+    haar::ConfigReader root = haar::ConfigReader::from_string(
+        "data: {dataset: " + data.string() + ", batch_size: 4}\n"
+        "model:\n"
+        "  unet: {in_channels: 16, out_channels: 16, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2],"
+        " num_heads: 2, context_dim: 32}\n"
+        "  text: {width: 32, layers: 1, heads: 2, max_length: 40}\n"
+        "  latents: {guide_resolution: 8}\n"
+        "train: {steps: " + std::to_string(steps) + ", lr: 1.0e-3, log_every: 2, checkpoint_every: 4, validate_every: 4,"
+        " preview_every: 8, lr_schedule: {warmup: 0.5}}\n"
+        "preview: {prompts: [long hair, short hair], steps: 3}\n",
+        "tiny_diffusion.yaml");
+    config = haar::read_diffusion_training_config(root);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][train]") {
+  TinyRun t("diffusion_e2e");
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  CHECK(fs::exists(t.run / "preview.png"));
+  std::ifstream log(t.run / "metrics.jsonl");
+  int losses = 0, vals = 0;
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.contains("loss")) {
+      ++losses;
+      CHECK(std::isfinite(j["loss"].get<double>()));
+    }
+    vals += j.contains("val_loss");
+  }
+  CHECK(losses == 4);
+  CHECK(vals >= 1);
+
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  CHECK(model.config().latent_scale > 0);
+  CHECK(model.config().guide_resolution == 8);
+  CHECK_THROWS_AS(model.encode({"  "}), haar::ConfigError);
+  const haar::TextCondition c = model.encode({"long wavy hair", "short hair"});
+  CHECK(c.context.size(0) == 2);
+  CHECK(c.dim() == 32);
+
+  haar::GenerateOptions g;
+  g.steps = 4;
+  g.seed = 11;
+  g.batch = 1;
+  const torch::Tensor a = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  g.batch = 2;
+  const torch::Tensor b = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  CHECK(a.sizes() == torch::IntArrayRef({2, 16, 8, 8}));
+  CHECK(torch::allclose(a, b, 1e-4, 1e-5));  // a sample does not depend on its batch
+  const torch::Tensor same = haar::sample_latents(*model.net(), c, {5, 5}, g);
+  CHECK(!torch::allclose(same[0], same[1]));  // different prompts, shared noise
+  g.seed = 12;
+  CHECK(!torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g), b));
+
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  const haar::LatentMap map = haar::guide_latent_map(a[0], model.config().latent_scale, guides);
+  const haar::Strands guide_strands = haar::decode_latent_map(*model.vae(), guides, map);
+  CHECK(guide_strands.num_strands() == static_cast<std::size_t>(guides.num_valid()));
+  const haar::ScalpMap target = haar::load_or_build_scalp_map(t.head.scalp, 32, haar::head_fingerprint(t.head), t.dir / "cache");
+  haar::UpsampleOptions uo;
+  const haar::Strands dense = haar::upsample_hairstyle(*model.vae(), map, guides, target, uo, torch::kCPU, 500);
+  CHECK(dense.num_strands() == 500);
+  const auto files = haar::write_hairstyle_files(t.dir / "out" / "s0", dense, guide_strands, map, t.head, {"data", "ply", "png"},
+                                                 {{"prompt", "long wavy hair"}});
+  for (const auto& f : files) CHECK(fs::exists(f));
+  const haar::LatentMap back = haar::read_latent_file(t.dir / "out" / "s0_latent.safetensors");
+  CHECK(torch::equal(back.latents, map.latents));
+  CHECK(torch::equal(back.mask, map.mask));
+  CHECK_THROWS_AS(haar::read_latent_file(t.dir / "out" / "s0.ply"), haar::IoError);
+  CHECK_THROWS_AS(haar::DiffusionModel(t.dir / "nope", torch::kCPU), haar::IoError);
+}
+
+TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion][train]") {
+  TinyRun t("diffusion_resume", 8);
+  // Uninterrupted 8 steps vs 4 steps + resume to 8: identical weights.
+  REQUIRE(haar::train_diffusion(t.config, t.dir / "full", false, torch::kCPU));
+  haar::DiffusionTrainingConfig half = t.config;
+  half.train.steps = 4;
+  REQUIRE(haar::train_diffusion(half, t.dir / "split", false, torch::kCPU));
+  REQUIRE(haar::train_diffusion(t.config, t.dir / "split", true, torch::kCPU));
+  const auto full = haar::read_safetensors(t.dir / "full" / "model" / "diffusion.safetensors");
+  const auto split = haar::read_safetensors(t.dir / "split" / "model" / "diffusion.safetensors");
+  REQUIRE(full.size() == split.size());
+  for (const auto& [name, tensor] : full) CHECK(torch::equal(tensor, split.at(name)));
+
+  CHECK_THROWS_WITH(haar::train_diffusion(t.config, t.dir / "full", false, torch::kCPU), Catch::Contains("--resume"));
+  haar::DiffusionTrainingConfig bad = t.config;
+  bad.data.latents = (t.dir / "missing.latents.h5").string();
+  CHECK_THROWS_WITH(haar::train_diffusion(bad, t.dir / "bad", false, torch::kCPU), Catch::Contains("haar_data encode"));
+  CHECK(!fs::exists(t.dir / "bad"));
+  bad = t.config;
+  bad.model.unet.in_channels = bad.model.unet.out_channels = 64;
+  CHECK_THROWS_WITH(haar::train_diffusion(bad, t.dir / "bad", false, torch::kCPU), Catch::Contains("channels"));
+
+  haar::ConfigReader typo = haar::ConfigReader::from_string("data: {dataset: x.h5, batch_sise: 4}\nmodel: {}\n", "typo.yaml");
+  CHECK_THROWS_WITH(haar::read_diffusion_training_config(typo), Catch::Contains("batch_size"));
+  haar::ConfigReader width = haar::ConfigReader::from_string("data: {dataset: x.h5}\nmodel: {text: {width: 64}}\n", "w.yaml");
+  CHECK_THROWS_WITH(haar::read_diffusion_training_config(width), Catch::Contains("context_dim"));
+}
