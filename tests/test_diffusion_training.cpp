@@ -10,10 +10,12 @@
 #include "haar/core/safetensors.h"
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/edit.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/scalp.h"
+#include "haar/models/module_state.h"
 #include "haar/train/diffusion_training.h"
 #include "test_util.h"
 #include "tiny_dataset.h"
@@ -146,4 +148,49 @@ TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion]
   CHECK_THROWS_WITH(haar::read_diffusion_training_config(typo), Catch::Contains("batch_size"));
   haar::ConfigReader width = haar::ConfigReader::from_string("data: {dataset: x.h5}\nmodel: {text: {width: 64}}\n", "w.yaml");
   CHECK_THROWS_WITH(haar::read_diffusion_training_config(width), Catch::Contains("context_dim"));
+}
+
+TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model untouched", "[diffusion][edit]") {
+  TinyRun t("diffusion_edit");
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  const fs::path weights = t.run / "model" / "diffusion.safetensors";
+  const std::string before = haar::testing::read_text(weights);
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  const auto in_memory = haar::named_state(*model.net());
+  std::map<std::string, torch::Tensor> snapshot;
+  for (const auto& [k, v] : in_memory) snapshot[k] = v.clone();
+
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  haar::GenerateOptions g;
+  g.steps = 3;
+  g.seed = 2;
+  const haar::TextCondition c = model.encode({"long hair"});
+  const haar::LatentMap input = haar::guide_latent_map(haar::sample_latents(*model.net(), c, {0}, g)[0], model.config().latent_scale, guides);
+
+  haar::EditOptions o;
+  o.steps1 = 6;
+  o.steps2 = 3;
+  o.alphas = {0.0, 0.5, 1.0};
+  o.sampling.steps = 3;
+  o.sampling.seed = 4;
+  int calls1 = 0, calls2 = 0;
+  const haar::EditResult r = haar::edit_latents(model, input, "short hair", o, [&](int stage, int, int) { ++(stage == 1 ? calls1 : calls2); });
+  CHECK(calls1 == 6);
+  CHECK(calls2 == 3);
+  REQUIRE(r.latents.size() == 3);
+  CHECK(r.latents[0].sizes() == torch::IntArrayRef({16, 8, 8}));
+  CHECK(std::isfinite(r.inversion_loss_end));
+  // Same seed, same edit.
+  const haar::EditResult again = haar::edit_latents(model, input, "short hair", o);
+  for (std::size_t i = 0; i < r.latents.size(); ++i) CHECK(torch::allclose(r.latents[i], again.latents[i]));
+  // Neither the weights in memory nor the file changed.
+  for (const auto& [k, v] : haar::named_state(*model.net())) CHECK(torch::equal(v, snapshot.at(k)));
+  CHECK(haar::testing::read_text(weights) == before);
+
+  haar::LatentMap wrong = input;
+  wrong.latents = torch::zeros({64, 8, 8});
+  CHECK_THROWS_WITH(haar::edit_latents(model, wrong, "short hair", o), Catch::Contains("another model"));
+  CHECK_THROWS_AS(haar::edit_latents(model, input, " ", o), haar::ConfigError);
+  haar::ConfigReader bad = haar::ConfigReader::from_string("steps1: 10\nalpha: [0, 1]\n", "edit.yaml");
+  CHECK_THROWS_WITH(haar::read_edit_options(bad), Catch::Contains("alphas"));
 }

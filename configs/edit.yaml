@@ -1,0 +1,17 @@
+# haar_edit defaults (Imagic-style editing; haar-python-reference §7.2). Flags override them.
+# Every key: docs/config.md#edit
+edit:
+  steps1: 1500          # stage 1, textual inversion (Adam)
+  lr1: 1.0e-3
+  steps2: 600           # stage 2, fine-tuning a copy of the denoiser (AdamW); 0 = skip
+  lr2: 1.0e-4
+  finetune: true
+  beta1: 0.95           # AdamW of stage 2
+  beta2: 0.999
+  eps: 1.0e-6
+  weight_decay: 1.0e-3
+  alphas: [0.0, 0.25, 0.5, 0.75, 1.0]
+  sampling:
+    steps: 50
+    cfg_scale: 1.5
+    sampler: euler_a

@@ -1,0 +1,127 @@
+#include "haar/diffusion/edit.h"
+
+#include "haar/core/config.h"
+#include "haar/core/error.h"
+#include "haar/core/rng.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/edm.h"
+#include "haar/models/module_state.h"
+
+namespace haar {
+namespace {
+
+// A trainable copy of the model's network, so stage 2 never touches the caller's weights.
+HaarDiffusion copy_network(HaarDiffusionImpl& net, torch::Device device) {
+  HaarDiffusion copy(net.config(), net.text ? net.text->options().vocab_size : 0);
+  restore_state(*copy, named_state(net), "", "<in-memory model>");
+  copy->to(device);
+  return copy;
+}
+
+// One training-loss evaluation on the input at a fresh σ and noise (from the global generator, seeded
+// per step by the caller).
+torch::Tensor input_loss(HaarDiffusionImpl& net, const torch::Tensor& x0, const torch::Tensor& mask, const TextCondition& c) {
+  const double u = torch::rand({1}, torch::kDouble).item<double>();
+  const double sigma = edm::sigma_cosine_interpolated(u, net.config().denoiser.sigma_data);
+  return net.loss(x0, torch::randn_like(x0), torch::full({1}, sigma, x0.options()), c, mask);
+}
+
+// Mean of the first and last 10 % of a loss curve (single steps are noisy: σ is random per step).
+std::pair<double, double> ends(const std::vector<double>& v) {
+  if (v.empty()) return {0, 0};
+  const std::size_t w = std::max<std::size_t>(1, v.size() / 10);
+  double a = 0, b = 0;
+  for (std::size_t i = 0; i < w; ++i) a += v[i], b += v[v.size() - 1 - i];
+  return {a / static_cast<double>(w), b / static_cast<double>(w)};
+}
+
+}  // namespace
+
+EditOptions read_edit_options(ConfigReader c) {
+  EditOptions o;
+  o.steps1 = c.get_in_range("steps1", o.steps1, 1, 1000000);
+  o.lr1 = c.get_in_range("lr1", o.lr1, 0.0, 10.0);
+  o.steps2 = c.get_in_range("steps2", o.steps2, 0, 1000000);
+  o.lr2 = c.get_in_range("lr2", o.lr2, 0.0, 10.0);
+  o.finetune = c.get("finetune", o.finetune);
+  o.beta1 = c.get_in_range("beta1", o.beta1, 0.0, 1.0);
+  o.beta2 = c.get_in_range("beta2", o.beta2, 0.0, 1.0);
+  o.eps = c.get_in_range("eps", o.eps, 0.0, 1.0);
+  o.weight_decay = c.get_in_range("weight_decay", o.weight_decay, 0.0, 10.0);
+  o.alphas = c.get<std::vector<double>>("alphas", o.alphas);
+  if (o.alphas.empty()) c.fail("alphas", "give at least one interpolation weight, e.g. [0, 0.5, 1]");
+  ConfigReader s = c.section("sampling");
+  o.sampling.steps = s.get_in_range("steps", o.sampling.steps, 1, 1000);
+  o.sampling.cfg_scale = s.get_in_range("cfg_scale", o.sampling.cfg_scale, -100.0, 100.0);
+  o.sampling.sampler.sampler = sampler_from_string(s.get_choice("sampler", "euler_a", {"euler_a", "euler", "heun", "dpmpp_2m"}));
+  s.finish();
+  c.finish();
+  return o;
+}
+
+EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std::string& prompt, const EditOptions& o,
+                        const EditProgressFn& progress) {
+  const DiffusionModelConfig& mc = model.config();
+  const int P = mc.guide_resolution, C = mc.unet.in_channels;
+  if (input.latents.dim() != 3 || input.latents.size(0) != C || input.latents.size(1) != P || input.latents.size(2) != P)
+    throw ShapeError("haar_edit: the input latent map is " + c10::str(input.latents.sizes()) + " but the model works on [" +
+                     std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "] (a map from another model?)");
+  if (input.mask.sizes() != torch::IntArrayRef{P, P} || !input.mask.any().item<bool>())
+    throw ShapeError("haar_edit: the input mask must be [" + std::to_string(P) + ", " + std::to_string(P) + "] with some texel set");
+  const torch::Device device = model.device();
+  const torch::Tensor x0 = (input.latents.to(device, torch::kFloat) * mc.latent_scale).unsqueeze(0);
+  const torch::Tensor mask = input.mask.to(device).view({1, 1, P, P});
+  const TextCondition target = model.encode({prompt});
+
+  HaarDiffusion net = copy_network(*model.net(), device);
+  EditResult result;
+
+  // Stage 1: textual inversion against the frozen network.
+  for (auto& p : net->parameters()) p.requires_grad_(false);
+  net->eval();
+  torch::Tensor e_opt = target.context.detach().clone().requires_grad_(true);
+  {
+    torch::optim::Adam adam({e_opt}, torch::optim::AdamOptions(o.lr1));
+    std::vector<double> curve;
+    for (int k = 0; k < o.steps1; ++k) {
+      torch::manual_seed(derive_seed(o.sampling.seed, "edit/inversion", static_cast<std::uint64_t>(k)));
+      adam.zero_grad();
+      const torch::Tensor loss = input_loss(*net, x0, mask, {e_opt, target.mask});
+      loss.backward();
+      adam.step();
+      curve.push_back(loss.item<double>());
+      if (progress) progress(1, k + 1, o.steps1);
+    }
+    std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
+  }
+  const TextCondition optimised{e_opt.detach(), target.mask};
+
+  // Stage 2: fine-tune the copy with e_opt fixed.
+  if (o.finetune && o.steps2 > 0) {
+    for (auto& p : net->parameters()) p.requires_grad_(true);
+    net->train();
+    torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
+    std::vector<double> curve;
+    for (int k = 0; k < o.steps2; ++k) {
+      torch::manual_seed(derive_seed(o.sampling.seed, "edit/finetune", static_cast<std::uint64_t>(k)));
+      opt.zero_grad();
+      const torch::Tensor loss = input_loss(*net, x0, mask, optimised);
+      loss.backward();
+      opt.step();
+      curve.push_back(loss.item<double>());
+      if (progress) progress(2, k + 1, o.steps2);
+    }
+    std::tie(result.finetune_loss_start, result.finetune_loss_end) = ends(curve);
+    net->eval();
+  }
+
+  // Stage 3: one row per α, all with the same noise stream.
+  std::vector<torch::Tensor> ctx;
+  for (double a : o.alphas) ctx.push_back(target.context * a + optimised.context * (1 - a));
+  const TextCondition walk{torch::cat(ctx), target.mask.repeat({static_cast<std::int64_t>(o.alphas.size()), 1})};
+  const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling);
+  for (std::int64_t i = 0; i < z.size(0); ++i) result.latents.push_back(z[i]);
+  return result;
+}
+
+}  // namespace haar

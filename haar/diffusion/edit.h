@@ -1,0 +1,50 @@
+#pragma once
+// Imagic-style text editing of a hairstyle (haar-python-reference §7.2; Kawar et al. 2023):
+//   1. textual inversion: the target prompt's embedding e_tgt is optimised into e_opt so that the frozen
+//      denoiser reconstructs the input's latents under the training loss;
+//   2. (optional) fine-tuning: a copy of the denoiser is trained on the input with e_opt fixed;
+//   3. sampling along c_α = α·e_tgt + (1 − α)·e_opt with shared noise: α = 0 gives the input back,
+//      α = 1 the edit.
+// The model passed in is never modified (stage 2 trains a copy); nothing is written to disk here.
+#include <torch/torch.h>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "haar/diffusion/generate.h"
+#include "haar/models/latent_map.h"
+
+namespace haar {
+
+class ConfigReader;
+class DiffusionModel;
+
+struct EditOptions {
+  int steps1 = 1500;  // textual inversion (Adam, torch defaults β = (0.9, 0.999), ε = 1e-8)
+  double lr1 = 1e-3;
+  int steps2 = 600;  // fine-tuning (AdamW); 0 or finetune = false skips it
+  double lr2 = 1e-4;
+  bool finetune = true;
+  double beta1 = 0.95, beta2 = 0.999, eps = 1e-6, weight_decay = 1e-3;
+  std::vector<double> alphas = {0.0, 0.25, 0.5, 0.75, 1.0};
+  GenerateOptions sampling;  // seed, steps, cfg, sampler of stage 3; seed also drives stages 1–2
+};
+
+// Reads (and finishes) an `edit:` section (configs/edit.yaml).
+EditOptions read_edit_options(ConfigReader section);
+
+struct EditResult {
+  std::vector<torch::Tensor> latents;  // per α: normalised guide latents [C, P, P]
+  double inversion_loss_start = 0, inversion_loss_end = 0;  // mean training loss, first / last 10 % of stage 1
+  double finetune_loss_start = 0, finetune_loss_end = 0;
+};
+
+// Called as (stage 1 or 2, step, steps).
+using EditProgressFn = std::function<void(int stage, int step, int steps)>;
+
+// `input` holds the hairstyle's guide latents (raw VAE latents [C, P, P] and mask [P, P]).
+EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std::string& prompt, const EditOptions& options,
+                        const EditProgressFn& progress = {});
+
+}  // namespace haar
