@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <array>
 #include <exception>
 #include <chrono>
 #include <cmath>
@@ -34,7 +33,7 @@
 #include "haar/io/hair_io.h"
 #include "haar/models/strand_vae.h"
 #include "haar/render/contact_sheet.h"
-#include "haar/render/font.h"
+#include "haar/render/histogram.h"
 #include "haar/render/image.h"
 #include "haar/render/strand_renderer.h"
 #include "haar/text/captions.h"
@@ -159,40 +158,6 @@ void write_sheet(const std::string& path, const std::vector<Image>& cells, const
   so.caption_lines = 3;
   write_png(path, contact_sheet(cells, captions, so));
   spdlog::info("wrote contact sheet of {} hairstyles to {}", cells.size(), path);
-}
-
-void fill_rect(Image& img, int x0, int y0, int x1, int y1, const std::array<std::uint8_t, 3>& c) {
-  for (int y = std::max(0, y0); y < std::min(img.height, y1); ++y)
-    for (int x = std::max(0, x0); x < std::min(img.width, x1); ++x) std::copy(c.begin(), c.end(), img.at(x, y));
-}
-
-// A bar chart of strand lengths (cm), drawn with the built-in font: no plotting library needed.
-Image length_histogram(const std::vector<float>& lengths_m, const std::string& title) {
-  const int W = 720, H = 420, left = 60, right = 20, top = 40, bottom = 60, bins = 40;
-  const std::uint8_t white[3] = {255, 255, 255};
-  Image img(W, H, 3, white);
-  const float max_cm = std::max(1.f, 100.f * *std::max_element(lengths_m.begin(), lengths_m.end()));
-  std::vector<std::size_t> counts(bins, 0);
-  for (float l : lengths_m) ++counts[static_cast<std::size_t>(std::min(bins - 1, static_cast<int>(100.f * l / max_cm * bins)))];
-  const std::size_t peak = std::max<std::size_t>(1, *std::max_element(counts.begin(), counts.end()));
-  const int pw = W - left - right, ph = H - top - bottom;
-  for (int b = 0; b < bins; ++b) {
-    const int h = static_cast<int>(std::lround(static_cast<double>(ph) * counts[static_cast<std::size_t>(b)] / peak));
-    fill_rect(img, left + b * pw / bins + 1, top + ph - h, left + (b + 1) * pw / bins, top + ph, {70, 110, 170});
-  }
-  fill_rect(img, left, top + ph, left + pw, top + ph + 1, {0, 0, 0});
-  fill_rect(img, left - 1, top, left, top + ph, {0, 0, 0});
-  const std::array<std::uint8_t, 3> ink{0, 0, 0};
-  draw_text(img, left, 12, title, 2, ink);
-  char buf[64];
-  for (int k = 0; k <= 4; ++k) {
-    std::snprintf(buf, sizeof buf, "%.0f", max_cm * k / 4);
-    draw_text(img, left + k * pw / 4 - text_width(buf, 1) / 2, top + ph + 8, buf, 1, ink);
-  }
-  draw_text(img, left + pw / 2 - text_width("strand length (cm)", 2) / 2, H - 28, "strand length (cm)", 2, ink);
-  std::snprintf(buf, sizeof buf, "%zu", peak);
-  draw_text(img, 4, top, buf, 1, ink);
-  return img;
 }
 
 // Procedural records regenerate through the Synthesizer of the generator they name.
@@ -559,8 +524,8 @@ int main(int argc, char** argv) {
           for (std::size_t k = 0; k < s.num_strands(); ++k) lengths.push_back(strand_length(s, k));
         }
         if (lengths.empty()) throw IoError(in + ": no strands to plot");
-        write_png(plot_path, length_histogram(lengths, std::to_string(lengths.size()) + " strands of " +
-                                                           std::to_string(std::min(sample_n, d.size())) + " hairstyles"));
+        write_png(plot_path, histogram_plot({{"strands", lengths}}, std::to_string(lengths.size()) + " strands of " +
+                                                           std::to_string(std::min(sample_n, d.size())) + " hairstyles", "strand length (cm)", 100.f));
         spdlog::info("wrote strand-length histogram to {}", plot_path);
       }
     } else if (*sheet) {

@@ -33,14 +33,15 @@ std::vector<std::string> read_prompt_file(const fs::path& path) {
   return out;
 }
 
-// Linear walk between two conditions, padded to a common length.
+// Linear walk between two conditions, padded to a common length. The end states attend to exactly their
+// prompt's tokens (so they equal plain samples of A and B); states in between to the tokens of either.
 TextCondition interpolate_conditions(const TextCondition& a, const TextCondition& b, int states) {
   const TextCondition ab = concat_conditions({a, b});
   std::vector<torch::Tensor> ctx, mask;
   for (int k = 0; k < states; ++k) {
-    const double w = states == 1 ? 0.0 : static_cast<double>(k) / (states - 1);
+    const double w = static_cast<double>(k) / (states - 1);
     ctx.push_back(ab.context[0] * (1 - w) + ab.context[1] * w);
-    mask.push_back(ab.mask[0] | ab.mask[1]);
+    mask.push_back(k == 0 ? ab.mask[0] : k == states - 1 ? ab.mask[1] : ab.mask[0] | ab.mask[1]);
   }
   return {torch::stack(ctx), torch::stack(mask)};
 }
@@ -60,19 +61,19 @@ int main(int argc, char** argv) {
   app.add_option("--prompt,-p", prompts, "Text prompt(s), e.g. \"long wavy hair with curtain bangs\"");
   app.add_option("--prompts", prompt_file, "File with one prompt per line");
   app.add_option("--model", model_dir, "Model directory (train_diffusion's run/model)")->capture_default_str();
-  app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
+  auto* n_opt = app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
   app.add_option("--cfg", cfg, "Classifier-free guidance scale (1 = conditional, 0 = unconditional)")->capture_default_str();
   app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
-  app.add_option("--strands", strands, "Dense strands per hairstyle (0 = guides only), up to 262144")
+  auto* strands_opt = app.add_option("--strands", strands, "Dense strands per hairstyle (0 = guides only), up to 262144")
       ->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--resolution", resolution, "Dense scalp resolution R instead of --strands (all R×R on-scalp texels)")
-      ->check(CLI::Range(8, 1024));
+      ->check(CLI::Range(8, 1024))->excludes(strands_opt);
   app.add_option("--upsample", upsample, "nearest | bilinear | mixed")->capture_default_str();
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
-  app.add_option("--interpolate", interpolate, "Two prompts to walk between, with shared noise")->expected(2);
+  app.add_option("--interpolate", interpolate, "Two prompts to walk between, with shared noise")->expected(2)->excludes(n_opt);
   app.add_option("--states", states, "Interpolation states")->capture_default_str()->check(CLI::Range(2, 1000));
   app.add_option("--condition", condition, "Precomputed condition file (.safetensors) instead of a prompt");
   return run_app(app, argc, argv, [&] {
@@ -123,6 +124,12 @@ int main(int argc, char** argv) {
       cond = concat_conditions(expanded);
     }
 
+    // Everything that can fail cheaply fails before the sampling work.
+    fs::create_directories(out);
+    const ScalpMap target = strands > 0 || resolution
+                                ? load_or_build_scalp_map(head.scalp, resolution ? resolution : resolution_for_strands(head.scalp, strands),
+                                                          head_fingerprint(head))
+                                : ScalpMap{};
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
@@ -133,11 +140,6 @@ int main(int argc, char** argv) {
     const torch::Tensor z = sample_latents(*model.net(), cond, noise_ids, g, [&](std::int64_t done, std::int64_t) { bar.set(done); });
     bar.done();
 
-    const ScalpMap target = strands > 0 || resolution
-                                ? load_or_build_scalp_map(head.scalp, resolution ? resolution : resolution_for_strands(head.scalp, strands),
-                                                          head_fingerprint(head))
-                                : ScalpMap{};
-    fs::create_directories(out);
     for (std::int64_t i = 0; i < z.size(0); ++i) {
       const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
       const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);

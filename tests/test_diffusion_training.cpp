@@ -77,7 +77,7 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
       ++losses;
       CHECK(std::isfinite(j["loss"].get<double>()));
     }
-    vals += j.contains("val_loss");
+    vals += j.contains("val/loss");
   }
   CHECK(losses == 4);
   CHECK(vals >= 1);

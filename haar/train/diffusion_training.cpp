@@ -52,6 +52,7 @@ DiffusionPreviewConfig read_preview_config(ConfigReader c) {
   p.prompts = c.get<std::vector<std::string>>("prompts", kDefaultPreviewPrompts);
   p.steps = c.get_in_range("steps", p.steps, 1, 1000);
   p.cfg_scale = c.get_in_range("cfg_scale", p.cfg_scale, -100.0, 100.0);
+  if (p.prompts.empty()) c.fail("prompts", "give at least one prompt");
   for (const auto& s : p.prompts)
     if (s.find_first_not_of(" \t") == std::string::npos) c.fail("prompts", "empty prompt");
   c.finish();
@@ -172,7 +173,8 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
 }
 
 torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig& d, double sigma_data) {
-  const torch::Tensor uu = u.to(torch::kDouble);
+  // u = 0 or 1 exactly would give σ = 0 or ∞ under the log-normal.
+  const torch::Tensor uu = u.to(torch::kDouble).clamp(1e-12, 1 - 1e-12);
   if (d.sigma_density == SigmaDensity::LogNormal) {
     // z = Φ⁻¹(u) = √2·erfinv(2u − 1)
     const torch::Tensor z = torch::erfinv(uu * 2 - 1) * std::sqrt(2.0);
@@ -185,15 +187,18 @@ torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig&
 
 std::pair<torch::Tensor, torch::Tensor> jitter_maps(const torch::Tensor& maps, const torch::Tensor& mask, const torch::Tensor& offsets,
                                                     int P) {
+  if (maps.dim() != 4 || offsets.dim() != 3)
+    throw ShapeError("jitter_maps: expected maps [B, C, T, T] and offsets [B, P, P]; got " + c10::str(maps.sizes()) + ", " +
+                     c10::str(offsets.sizes()));
   const std::int64_t B = maps.size(0), C = maps.size(1), T = maps.size(2);
-  if (maps.dim() != 4 || maps.size(3) != T || T % P != 0 || mask.sizes() != torch::IntArrayRef{T, T} ||
+  if (maps.size(3) != T || T % P != 0 || mask.sizes() != torch::IntArrayRef{T, T} ||
       offsets.sizes() != torch::IntArrayRef{B, P, P})
     throw ShapeError("jitter_maps: expected maps [B, C, T, T], mask [T, T], offsets [B, P, P] with P dividing T; got " +
                      c10::str(maps.sizes()) + ", " + c10::str(mask.sizes()) + ", " + c10::str(offsets.sizes()));
   const std::int64_t k = T / P;
   const torch::Tensor a = torch::arange(P, offsets.options()).view({1, P, 1}), col = torch::arange(P, offsets.options()).view({1, 1, P});
   const torch::Tensor texel = ((a * k + offsets.div(k, "floor")) * T + col * k + offsets.remainder(k)).view({B, 1, P * P});
-  const torch::Tensor latents = maps.flatten(2).gather(2, texel.expand({B, C, P * P}).to(maps.device())).view({B, C, P, P});
+  const torch::Tensor latents = maps.flatten(2).gather(2, texel.to(maps.device()).expand({B, C, P * P})).view({B, C, P, P});
   const torch::Tensor m = mask.flatten().to(texel.device()).index({texel.flatten()}).view({B, 1, P, P});
   return {latents, m};
 }
@@ -240,7 +245,6 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
   auto* model = dynamic_cast<HaarDiffusionImpl*>(&trainer.model());
   auto* ema = dynamic_cast<HaarDiffusionImpl*>(&trainer.ema());
-  const torch::Tensor train_maps = train.maps.to(device);
   const torch::Tensor first = torch::tensor(train.captions.first), count = torch::tensor(train.captions.count);
   const std::int64_t N = train.maps.size(0), B = c.data.batch_size, k2 = (T / P) * (T / P);
   const double sd = c.model.denoiser.sigma_data, scale = c.model.latent_scale;
@@ -251,7 +255,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     // Stratified u: one draw per 1/b-wide stratum, in random order (lower variance than i.i.d.).
     const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
     const torch::Tensor sigma = training_sigmas(u, c.data, sd).to(device);
-    const torch::Tensor x = x0.to(torch::kFloat) * scale;
+    const torch::Tensor x = x0.to(device, torch::kFloat) * scale;  // jittered on the CPU: only [B, C, P, P] moves
     return net.loss(x, torch::randn_like(x), sigma, cond, m.to(device));
   };
 
@@ -267,15 +271,25 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     for (std::int64_t s = 0; s < n; s += B) {
       const std::int64_t e = std::min(n, s + B);
       const torch::Tensor rows = torch::tensor(std::vector<std::int64_t>(val.captions.first.begin() + s, val.captions.first.begin() + e));
-      total += batch_loss(*ema, val.maps.slice(0, s, e).to(device), val_conditions->rows(*ema, rows)).item<double>() * static_cast<double>(e - s);
+      total += batch_loss(*ema, val.maps.slice(0, s, e), val_conditions->rows(*ema, rows)).item<double>() * static_cast<double>(e - s);
     }
-    return {{"val_loss", total / static_cast<double>(n)}};
+    return {{"loss", total / static_cast<double>(n)}};
   });
 
   const Head head = load_configured_head(c.head);
   const ScalpMap guides = guide_scalp(head, P);
   StrandVAE vae = load_strand_vae(store.vae_file());
   vae->to(device);
+  // Precomputed embeddings exist only for the captions someone encoded: preview training captions then.
+  if (c.model.text == TextSource::Precomputed) {
+    const PrecomputedEmbeddings table(c.model.embeddings);
+    for (auto& p : c.preview.prompts)
+      if (!table.contains(p)) {
+        spdlog::warn("preview prompt \"{}\" has no precomputed embedding; previewing training captions instead", p);
+        c.preview.prompts.assign(train.captions.text.begin(), train.captions.text.begin() + std::min<std::size_t>(4, train.captions.text.size()));
+        break;
+      }
+  }
   trainer.set_preview([&](torch::nn::Module&, std::int64_t step) {
     write_png(run_dir / "preview.png", preview_sheet(*ema, c, vocab, *vae, head, guides, device, step));
     return std::map<std::string, double>{};
@@ -288,7 +302,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     TextCondition cond = conditions.rows(*model, caption);
     cond = drop_condition(cond, (torch::rand({B}) < c.data.condition_dropout).to(device));
     LossTerms terms;
-    terms["loss"] = batch_loss(*model, train_maps.index_select(0, idx.to(device)), cond);
+    terms["loss"] = batch_loss(*model, train.maps.index_select(0, idx), cond);
     return terms;
   });
   if (!finished) return false;

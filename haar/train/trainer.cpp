@@ -171,14 +171,19 @@ bool Trainer::resume() {
   if (all.empty()) return false;
   const fs::path dir = all.back();
   nlohmann::json j;
+  std::uint64_t seed = 0;
   try {
     std::ifstream in(dir / "trainer.json");
     j = nlohmann::json::parse(in);
     step_ = j.at("step").get<std::int64_t>();
     ema_updates_ = j.at("ema_updates").get<std::int64_t>();
+    seed = j.value("seed", config_.seed);
   } catch (const std::exception& e) {
     throw IoError((dir / "trainer.json").string() + ": unreadable trainer state (" + e.what() + ")");
   }
+  if (seed != config_.seed)
+    throw ConfigError(dir.string() + " was trained with --seed " + std::to_string(seed) + ", not " + std::to_string(config_.seed) +
+                      "; resume with the same seed to continue the same run");
   const TensorMap tensors = read_safetensors(dir / "weights.safetensors");
   restore_state(*model_, tensors, "model.", dir / "weights.safetensors");
   restore_state(*ema_, tensors, "ema.", dir / "weights.safetensors");
@@ -255,7 +260,14 @@ void Trainer::log_metrics(const std::map<std::string, double>& metrics) {
 void Trainer::run_hook(const HookFn& hook, const char* what) {
   if (!hook) return;
   torch::NoGradGuard no_grad;
-  const auto metrics = hook(*ema_, step_);
+  std::map<std::string, double> metrics;
+  try {
+    metrics = hook(*ema_, step_);
+  } catch (const std::exception& e) {
+    // Training state is already checkpointed; a broken preview or validation must not end the run.
+    spdlog::warn("step {} {} failed: {}", step_, what, e.what());
+    return;
+  }
   if (metrics.empty()) return;
   std::map<std::string, double> tagged;
   std::string line;
@@ -287,9 +299,10 @@ bool Trainer::run(const LossFn& loss) {
       in_window = 0;
     }
     const bool last = step_ == config_.steps;
+    // The checkpoint comes first, so a failing hook can never cost trained steps.
+    if (step_ % config_.checkpoint_every == 0 || last) save_checkpoint();
     if ((config_.validate_every && step_ % config_.validate_every == 0) || last) run_hook(validate_, "val");
     if ((config_.preview_every && step_ % config_.preview_every == 0) || last) run_hook(preview_, "preview");
-    if (step_ % config_.checkpoint_every == 0 || last) save_checkpoint();
     if (signals.stopped() && !last) {
       progress.done();
       spdlog::warn("stopped by signal at step {}; resume with --resume", step_);
