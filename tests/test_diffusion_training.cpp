@@ -14,6 +14,7 @@
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
+#include "haar/eval/evaluation.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
 #include "haar/train/diffusion_training.h"
@@ -31,7 +32,7 @@ struct TinyRun {
 
   explicit TinyRun(const std::string& name, int steps = 8) {
     dir = haar::testing::test_dir(name);
-    data = haar::testing::tiny_dataset(dir, 5, 800);
+    data = haar::testing::tiny_dataset(dir, 6, 800, 2);
     run = dir / "run";
     // A random tiny VAE is enough to exercise every shape and file; its latents are the data.
     torch::manual_seed(7);
@@ -193,4 +194,27 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   CHECK_THROWS_AS(haar::edit_latents(model, input, " ", o), haar::ConfigError);
   haar::ConfigReader bad = haar::ConfigReader::from_string("steps1: 10\nalpha: [0, 1]\n", "edit.yaml");
   CHECK_THROWS_WITH(haar::read_edit_options(bad), Catch::Contains("alphas"));
+}
+
+TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
+  TinyRun t("diffusion_eval");
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  const haar::Dataset d(t.data);
+  haar::EvalOptions o;
+  o.prompts = 2;
+  o.per_prompt = 2;
+  o.user_prompts = {"short curly hair"};
+  o.dense_strands = 1000;
+  o.sampling.steps = 3;
+  const haar::EvalSummary s = haar::run_evaluation(model, d, o, t.dir / "report");
+  for (const char* f : {"report.json", "report.md", "lengths.png", "curvature.png", "samples.png"}) CHECK(fs::exists(t.dir / "report" / f));
+  const auto j = nlohmann::json::parse(haar::testing::read_text(t.dir / "report" / "report.json"));
+  CHECK(j["distribution"]["latent"]["generated"].get<int>() == 2);
+  CHECK(j["distribution"]["latent"]["reference"].get<int>() == 2);
+  CHECK(j["faithfulness"]["samples"].size() == 6);  // (2 held-out + 1 user prompt) × 2
+  CHECK(s.nna_latent >= 0.0);
+  CHECK(s.nna_latent <= 1.0);
+  CHECK(s.penetration >= 0.0);
+  CHECK(s.penetration < 0.5);
 }

@@ -1,5 +1,5 @@
 #pragma once
-// A few small captioned synthetic hairstyles stored with their strands: the last one held out. Shared by
+// A few small captioned synthetic hairstyles stored with their strands: the last `val` held out. Shared by
 // the training tests.
 #include <filesystem>
 
@@ -12,7 +12,7 @@
 
 namespace haar::testing {
 
-inline std::filesystem::path tiny_dataset(const std::filesystem::path& dir, int count = 4, int strands = 1500) {
+inline std::filesystem::path tiny_dataset(const std::filesystem::path& dir, int count = 4, int strands = 1500, int val = 1) {
   const Head head = load_configured_head({});
   SynthConfig sc = read_synth_config(ConfigReader::from_string("", "defaults"));
   sc.min_strands = sc.max_strands = strands;
@@ -23,7 +23,7 @@ inline std::filesystem::path tiny_dataset(const std::filesystem::path& dir, int 
     r.attributes = synth.draw_attributes(5, static_cast<std::uint64_t>(i));
     r.captions = make_captions(*r.attributes, 5, static_cast<std::uint64_t>(i), 3);
     r.source = "tiny/" + std::to_string(i);
-    r.split = i == count - 1 ? Split::Val : Split::Train;
+    r.split = i >= count - val ? Split::Val : Split::Train;
     w.add(r, synth.grow(*r.attributes, 5, i));
   }
   w.commit();

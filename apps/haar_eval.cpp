@@ -1,0 +1,54 @@
+// haar_eval: distribution metrics, prompt faithfulness and physical plausibility of a trained model.
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+
+#include "haar/core/app.h"
+#include "haar/core/error.h"
+#include "haar/core/paths.h"
+#include "haar/core/runtime.h"
+#include "haar/data/dataset.h"
+#include "haar/data/dataset_synth.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/eval/evaluation.h"
+
+namespace fs = std::filesystem;
+using namespace haar;
+
+int main(int argc, char** argv) {
+  CLI::App app{"haar_eval: evaluate a diffusion model against held-out hairstyles (report.json + report.md with plots)"};
+  CommonOptions common;
+  add_common_options(app, common);
+  std::string model_dir = (data_dir() / "models" / "default").string(), data, prompts_file, out = "out/eval", sampler = "euler_a";
+  EvalOptions o;
+  app.add_option("--model", model_dir, "Model directory")->capture_default_str();
+  app.add_option("--data", data, "Dataset (.h5) whose val split is the reference set")->required();
+  app.add_option("--prompts", prompts_file, "Extra prompts to score (one per line)");
+  app.add_option("-o,--out", out, "Report directory")->capture_default_str();
+  app.add_option("--reference", o.reference, "Held-out hairstyles compared (= generated samples)")->capture_default_str()->check(CLI::Range(2, 100000));
+  app.add_option("--faithfulness-prompts", o.prompts, "Held-out-phrasing prompts")->capture_default_str()->check(CLI::Range(0, 100000));
+  app.add_option("--per-prompt", o.per_prompt, "Samples per prompt (K)")->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--strands", o.dense_strands, "Dense strands per generated hairstyle")->capture_default_str()->check(CLI::Range(100, 262144));
+  app.add_option("--steps", o.sampling.steps, "Sampling steps")->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--cfg", o.sampling.cfg_scale, "Guidance scale")->capture_default_str();
+  app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
+  app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
+  return run_app(app, argc, argv, [&] {
+    apply_common_options(common);
+    o.sampling.sampler.sampler = sampler_from_string(sampler);
+    o.sampling.seed = common.seed;
+    if (!prompts_file.empty()) {
+      std::ifstream in(prompts_file);
+      if (!in) throw IoError(prompts_file + ": cannot open the prompt file");
+      for (std::string line; std::getline(in, line);)
+        if (line.find_first_not_of(" \t\r") != std::string::npos && line[line.find_first_not_of(" \t")] != '#') o.user_prompts.push_back(line);
+    }
+    Dataset dataset(data);
+    dataset.set_synth_source(make_synth_source(data));
+    const torch::Device device(device_name(select_device(common.device)));
+    DiffusionModel model(model_dir, device);
+    run_evaluation(model, dataset, o, out);
+    spdlog::info("report {}", (fs::path(out) / "report.md").string());
+    return 0;
+  });
+}

@@ -1,0 +1,304 @@
+#include "haar/eval/evaluation.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "haar/core/atomic_file.h"
+#include "haar/core/error.h"
+#include "haar/core/progress.h"
+#include "haar/core/rng.h"
+#include "haar/data/dataset.h"
+#include "haar/data/dataset_synth.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/upsample.h"
+#include "haar/eval/attributes.h"
+#include "haar/eval/distribution.h"
+#include "haar/geometry/hair_map.h"
+#include "haar/geometry/head_config.h"
+#include "haar/geometry/mesh_query.h"
+#include "haar/render/contact_sheet.h"
+#include "haar/render/histogram.h"
+#include "haar/render/strand_renderer.h"
+#include "haar/text/captions.h"
+
+namespace fs = std::filesystem;
+
+namespace haar {
+namespace {
+
+// Guide-grid view of a set of hairstyles: latents [N, K, C] and world strands [N, K, 300] at the K valid
+// guide texels (all hairstyles share the grid, so every texel is commonly valid).
+struct GuideSet {
+  std::vector<torch::Tensor> latents, strands;
+  std::vector<Strands> dense;  // for plausibility figures
+  torch::Tensor latent_tensor() const { return torch::stack(latents); }
+  torch::Tensor strand_tensor() const { return torch::stack(strands); }
+};
+
+torch::Tensor flat_strands(const Strands& s) {
+  const auto& p = s.all_points();
+  return torch::from_blob(const_cast<float*>(p.data()), {static_cast<std::int64_t>(s.num_strands()), static_cast<std::int64_t>(s.uniform_size() * 3)},
+                          torch::kFloat)
+      .clone();
+}
+
+torch::Tensor texel_latents(const LatentMap& m) {
+  const torch::Tensor flat = m.latents.flatten(1).t();  // [P*P, C]
+  return flat.index({m.mask.flatten()}).to(torch::kFloat).cpu();
+}
+
+std::vector<float> strand_lengths(const Strands& s) {
+  std::vector<float> out;
+  for (std::size_t i = 0; i < s.num_strands(); ++i) {
+    const auto p = s.strand(i);
+    float L = 0;
+    for (Eigen::Index k = 1; k < p.rows(); ++k) L += (p.row(k) - p.row(k - 1)).norm();
+    out.push_back(L);
+  }
+  return out;
+}
+
+// Total turning / arc length (1/m) per strand: 0 for straight strands, 2π/period·… for curls.
+std::vector<float> strand_curvatures(const Strands& s) {
+  std::vector<float> out;
+  for (std::size_t i = 0; i < s.num_strands(); ++i) {
+    const auto p = s.strand(i);
+    float turn = 0, L = 0;
+    for (Eigen::Index k = 1; k + 1 < p.rows(); ++k) {
+      const Eigen::Vector3f a = (p.row(k) - p.row(k - 1)).transpose(), b = (p.row(k + 1) - p.row(k)).transpose();
+      L += a.norm();
+      if (a.norm() > 1e-9f && b.norm() > 1e-9f) turn += std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.f, 1.f));
+    }
+    if (L > 1e-3f) out.push_back(turn / L);
+  }
+  return out;
+}
+
+std::vector<float> subsample(const std::vector<float>& v, std::size_t every) {
+  std::vector<float> out;
+  for (std::size_t i = 0; i < v.size(); i += every) out.push_back(v[i]);
+  return out;
+}
+
+template <class E>
+bool allowed(std::uint32_t mask, E v) {
+  return mask & value_bit(v);
+}
+
+struct Tally {
+  int length = 0, length_hits = 0, length_near = 0, texture = 0, texture_hits = 0, bangs = 0, bangs_hits = 0;
+  void add(const CaptionAttributes& said, const HairAttributes& got) {
+    if (said.length) {
+      ++length;
+      length_hits += allowed(said.length, got.length);
+      bool near = false;
+      for (LengthClass c : all_length_classes())
+        if (allowed(said.length, c) && std::abs(static_cast<int>(c) - static_cast<int>(got.length)) <= 1) near = true;
+      length_near += near;
+    }
+    if (said.texture) ++texture, texture_hits += allowed(said.texture, got.texture);
+    if (said.bangs) ++bangs, bangs_hits += allowed(said.bangs, got.bangs);
+  }
+  static double rate(int hits, int n) { return n ? static_cast<double>(hits) / n : std::nan(""); }
+  nlohmann::json json() const {
+    return {{"length_exact", rate(length_hits, length)}, {"length_within_one", rate(length_near, length)},
+            {"texture", rate(texture_hits, texture)}, {"bangs", rate(bangs_hits, bangs)},
+            {"counts", {{"length", length}, {"texture", texture}, {"bangs", bangs}}}};
+  }
+};
+
+std::string pct(double v) { return std::isnan(v) ? "—" : fmt::format("{:.1f} %", 100 * v); }
+
+}  // namespace
+
+EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const EvalOptions& o, const fs::path& out_dir) {
+  const Head head = load_configured_head({});
+  const int P = model.config().guide_resolution;
+  const ScalpMap guides = guide_scalp(head, P);
+  const std::vector<std::int32_t> texels = guides.valid_texels();
+  const torch::Device device = model.device();
+  const ScalpMap dense_scalp =
+      load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, o.dense_strands), head_fingerprint(head));
+  const HeadSdf sdf(head.mesh);
+  const HeadLandmarks landmarks = head_landmarks(head);
+  fs::create_directories(out_dir);
+
+  // Reference: held-out hairstyles with captions.
+  std::vector<std::size_t> ref_index;
+  for (std::size_t i = 0; i < dataset.size() && static_cast<int>(ref_index.size()) < o.reference; ++i)
+    if (dataset.record(i).split == Split::Val && !dataset.record(i).captions.empty() && dataset.record(i).attributes) ref_index.push_back(i);
+  if (ref_index.size() < 2) throw IoError(dataset.path().string() + ": fewer than 2 captioned held-out (val) hairstyles to evaluate against");
+  const std::int64_t N = static_cast<std::int64_t>(ref_index.size());
+
+  GuideSet ref, gen;
+  {
+    Progress bar("reference", N);
+    for (std::size_t i : ref_index) {
+      const Strands s = dataset.strands(i);
+      const HairMap hm = build_hair_map(guides, s);
+      ref.strands.push_back(flat_strands(hair_strands_world(hm, guides, s, texels)));
+      ref.latents.push_back(texel_latents(encode_hair_map(*model.vae(), guides, s, device)));
+      ref.dense.push_back(s);
+      bar.tick();
+    }
+    bar.done();
+  }
+
+  // Generated: one sample per reference caption, each with its own noise stream.
+  std::vector<std::string> prompts;
+  for (std::size_t i : ref_index) prompts.push_back(dataset.record(i).captions.front());
+  const auto generate = [&](const std::vector<std::string>& ps, std::uint64_t first_id, const char* label) {
+    std::vector<std::uint64_t> ids(ps.size());
+    for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = first_id + i;
+    Progress bar(label, static_cast<std::int64_t>(ps.size()) * evaluations_per_sample(o.sampling.sampler.sampler, o.sampling.steps));
+    const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, o.sampling, [&](std::int64_t d, std::int64_t) { bar.set(d); });
+    bar.done();
+    return z;
+  };
+  const auto dense_of = [&](const LatentMap& map, std::uint64_t id) {
+    UpsampleOptions uo;
+    uo.seed = derive_seed(o.sampling.seed, "eval/upsample", id);
+    return upsample_hairstyle(*model.vae(), map, guides, dense_scalp, uo, device, o.dense_strands);
+  };
+  const torch::Tensor z = generate(prompts, 0, "generate");
+  std::vector<Image> gen_cells, ref_cells;
+  RenderOptions ro;
+  ro.width = ro.height = 256;
+  for (std::int64_t i = 0; i < N; ++i) {
+    const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
+    gen.latents.push_back(texel_latents(map));
+    gen.strands.push_back(flat_strands(decode_latent_map(*model.vae(), guides, map, device)));
+    gen.dense.push_back(dense_of(map, static_cast<std::uint64_t>(i)));
+    if (i < 8) {
+      gen_cells.push_back(render_hair(gen.dense.back(), &head.mesh, ro));
+      ref_cells.push_back(render_hair(ref.dense[static_cast<std::size_t>(i)], &head.mesh, ro));
+    }
+  }
+
+  // Distribution metrics.
+  const auto metrics_on = [&](const torch::Tensor& s, const torch::Tensor& r) {
+    const torch::Tensor ms = torch::ones({s.size(0), s.size(1)}, torch::kBool), mr = torch::ones({r.size(0), r.size(1)}, torch::kBool);
+    return distribution_metrics(texel_distances(s, ms, r, mr), texel_distances(s, ms, s, ms), texel_distances(r, mr, r, mr));
+  };
+  const DistributionMetrics latent = metrics_on(gen.latent_tensor(), ref.latent_tensor());
+  const DistributionMetrics strands = metrics_on(gen.strand_tensor(), ref.strand_tensor());
+
+  // Faithfulness on held-out phrasings (and user prompts).
+  Tally heldout, user;
+  std::vector<std::string> fp;
+  std::vector<CaptionAttributes> said;
+  for (std::size_t k = 0; k < ref_index.size() && static_cast<int>(fp.size()) < o.prompts; ++k) {
+    const DatasetRecord& r = dataset.record(ref_index[k]);
+    for (const auto& c : make_heldout_captions(*r.attributes, o.sampling.seed, ref_index[k], 1)) {
+      fp.push_back(c);
+      said.push_back(parse_caption(c));
+    }
+  }
+  const std::size_t n_heldout = fp.size();
+  for (const auto& u : o.user_prompts) fp.push_back(u), said.push_back(parse_caption(u));
+  std::vector<std::string> rows;
+  std::vector<std::size_t> owner;
+  for (std::size_t p = 0; p < fp.size(); ++p)
+    for (int k = 0; k < o.per_prompt; ++k) rows.push_back(fp[p]), owner.push_back(p);
+  nlohmann::json per_prompt = nlohmann::json::array();
+  if (!rows.empty()) {
+    const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const LatentMap map = guide_latent_map(zf[static_cast<std::int64_t>(i)], model.config().latent_scale, guides);
+      const HairAttributes got = measure_attributes(dense_of(map, 1000000 + i), head, landmarks);
+      (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
+      per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
+    }
+  }
+
+  // Plausibility.
+  double pen_gen = 0, pen_ref = 0, bald_gen = 0, bald_ref = 0;
+  std::vector<float> len_gen, len_ref, curv_gen, curv_ref;
+  const auto bald = [](const torch::Tensor& flat) {  // guide strands shorter than 3 mm
+    const torch::Tensor p = flat.view({flat.size(0), -1, 3});
+    return ((p.slice(1, 1) - p.slice(1, 0, -1)).norm(2, 2).sum(1) < 0.003f).to(torch::kDouble).mean().item<double>();
+  };
+  for (std::int64_t i = 0; i < N; ++i) {
+    pen_gen += penetration_fraction(gen.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
+    pen_ref += penetration_fraction(ref.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
+    bald_gen += bald(gen.strands[static_cast<std::size_t>(i)]) / static_cast<double>(N);
+    bald_ref += bald(ref.strands[static_cast<std::size_t>(i)]) / static_cast<double>(N);
+    for (auto [set, len, curv] : {std::tuple{&gen, &len_gen, &curv_gen}, std::tuple{&ref, &len_ref, &curv_ref}}) {
+      const Strands& s = set->dense[static_cast<std::size_t>(i)];
+      const std::size_t every = std::max<std::size_t>(1, s.num_strands() / 500);
+      const auto l = subsample(strand_lengths(s), every), c = subsample(strand_curvatures(s), every);
+      len->insert(len->end(), l.begin(), l.end());
+      curv->insert(curv->end(), c.begin(), c.end());
+    }
+  }
+  write_png(out_dir / "lengths.png", histogram_plot({{"generated", len_gen}, {"reference", len_ref}}, "strand length", "cm", 100.f));
+  write_png(out_dir / "curvature.png", histogram_plot({{"generated", curv_gen}, {"reference", curv_ref}}, "strand curvature", "turning per metre (rad/m)"));
+  SheetOptions so;
+  so.columns = static_cast<int>(gen_cells.size());
+  std::vector<Image> cells = gen_cells;
+  cells.insert(cells.end(), ref_cells.begin(), ref_cells.end());
+  std::vector<std::string> labels;
+  for (std::size_t i = 0; i < gen_cells.size(); ++i) labels.push_back("generated: " + prompts[i]);
+  for (std::size_t i = 0; i < ref_cells.size(); ++i) labels.push_back("reference #" + std::to_string(ref_index[i]));
+  write_png(out_dir / "samples.png", contact_sheet(cells, labels, so));
+
+  EvalSummary sum;
+  sum.nna_latent = latent.nna;
+  sum.nna_strands = strands.nna;
+  sum.cov_latent = latent.cov;
+  sum.mmd_latent = latent.mmd;
+  const nlohmann::json hj = heldout.json();
+  sum.length_exact = hj["length_exact"].get<double>();
+  sum.length_within_one = hj["length_within_one"].get<double>();
+  sum.texture = hj["texture"].get<double>();
+  sum.bangs = hj["bangs"].get<double>();
+  sum.penetration = pen_gen;
+  sum.bald_fraction = bald_gen;
+  // Generated samples closer to the references than the references are to each other: copies.
+  sum.memorisation_flag = latent.nna < 0.35 || strands.nna < 0.35;
+
+  const auto dist_json = [](const DistributionMetrics& m) {
+    return nlohmann::json{{"mmd", m.mmd}, {"cov", m.cov}, {"1nna", m.nna}, {"1nna_generated", m.nna_generated},
+                          {"1nna_reference", m.nna_reference}, {"generated", m.generated}, {"reference", m.reference}};
+  };
+  nlohmann::json j;
+  j["model"] = model.dir().string();
+  j["dataset"] = dataset.path().string();
+  j["sampling"] = {{"steps", o.sampling.steps}, {"cfg", o.sampling.cfg_scale}, {"sampler", to_string(o.sampling.sampler.sampler)}, {"seed", o.sampling.seed}};
+  j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
+  j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},
+                       {"samples", per_prompt}};
+  j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
+                       {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
+  write_file_atomic(out_dir / "report.json", [&](std::ostream& s) { s << j.dump(2) << '\n'; }, false);
+  write_file_atomic(out_dir / "report.md", [&](std::ostream& s) {
+    s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
+      << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
+      << o.sampling.cfg_scale << ", seed " << o.sampling.seed << ".\n\n"
+      << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
+      << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
+      << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
+      << "1-NNA: 0.5 is ideal, 1 means separable sets, far below 0.5 means the samples copy the references"
+      << (sum.memorisation_flag ? " — **flagged: possible memorisation**" : "") << ".\n\n"
+      << "## Prompt faithfulness (" << n_heldout << " held-out phrasings × " << o.per_prompt << " samples)\n\n"
+      << "| attribute | accuracy | prompts mentioning it |\n| --- | --- | --- |\n"
+      << "| length (exact class) | " << pct(sum.length_exact) << " | " << heldout.length << " |\n"
+      << "| length (within one class) | " << pct(sum.length_within_one) << " | " << heldout.length << " |\n"
+      << "| texture | " << pct(sum.texture) << " | " << heldout.texture << " |\n"
+      << "| bangs | " << pct(sum.bangs) << " | " << heldout.bangs << " |\n\n";
+    if (!o.user_prompts.empty())
+      s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture "
+        << pct(user.json()["texture"].get<double>()) << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
+    s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
+      << fmt::format("| points inside the head | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
+      << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
+      << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
+  }, false);
+  spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} %", latent.nna,
+               strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs), 100 * pen_gen);
+  return sum;
+}
+
+}  // namespace haar

@@ -1,0 +1,42 @@
+#pragma once
+// `haar_eval`: how good a trained model is, in one report.
+//   distribution  MMD / COV / 1-NNA between generated and held-out reference hairstyles (equal sizes),
+//                 with distances in the VAE latent space and on decoded strands (eval/distribution.h);
+//                 generated sample i is conditioned on reference i's caption.
+//   faithfulness  K samples per prompt (held-out phrasings of held-out hairstyles' attributes, plus the
+//                 user's prompts), scored with the geometric attribute measurement: length exact and
+//                 within one class, texture, bangs.
+//   plausibility  penetration (points inside the head), strand-length and curvature histograms against
+//                 the references, scalp coverage (bald texels).
+// Writes report.json, report.md and the plots into the output directory.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "haar/diffusion/generate.h"
+
+namespace haar {
+
+class Dataset;
+class DiffusionModel;
+
+struct EvalOptions {
+  int reference = 64;            // held-out hairstyles in the distribution comparison (val split)
+  int prompts = 32;              // held-out-phrasing prompts for faithfulness
+  int per_prompt = 4;            // samples per prompt
+  std::vector<std::string> user_prompts;
+  std::int64_t dense_strands = 10000;  // strands per generated hairstyle for measurement
+  GenerateOptions sampling;      // steps, cfg, sampler, seed, batch
+};
+
+struct EvalSummary {
+  double nna_latent = 0, nna_strands = 0, cov_latent = 0, mmd_latent = 0;
+  double length_exact = 0, length_within_one = 0, texture = 0, bangs = 0;
+  double penetration = 0, bald_fraction = 0;
+  bool memorisation_flag = false;
+};
+
+EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const EvalOptions& options,
+                           const std::filesystem::path& out_dir);
+
+}  // namespace haar
