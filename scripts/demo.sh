@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
-# The main job on a fresh Debian 12 machine: install what is missing, build, then grow a sample
-# hairstyle on the default head and render it. Prints where the files are.
+# The main job on a fresh Debian 12 machine: install what is missing, build, then generate a hairstyle
+# from a text prompt with the shipped default model (data/models/default). Prints where the files are.
+#   scripts/demo.sh ["a prompt"]      (default: "long wavy hair with curtain bangs")
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
 scripts/build.sh >/dev/null
 OUT=${HAAR_OUT:-out/demo}
-mkdir -p "$OUT"
-build/haar_data sample -o "$OUT/hairstyle.data" --length shoulder --texture wavy --bangs side_swept --parting left --seed "${HAAR_SEED:-3}"
-build/haar_data convert "$OUT/hairstyle.data" "$OUT/hairstyle.ply"
-build/haar_data convert "$OUT/hairstyle.data" "$OUT/hairstyle.usda"
-build/haar_render "$OUT/hairstyle.data" -o "$OUT/hairstyle.png" --views front,three_quarter,left,back --size 512
+PROMPT=${1:-long wavy hair with curtain bangs}
+build/haar_sample --prompt "$PROMPT" --seed "${HAAR_SEED:-1}" --strands "${HAAR_STRANDS:-100000}" -o "$OUT" \
+  --formats data,ply,usda,png --log-level warn
 echo
-echo "haar demo outputs:"
-echo "  strands (USC .data)      $OUT/hairstyle.data"
-echo "  strands (PLY, Blender)   $OUT/hairstyle.ply"
-echo "  strands (USD curves)     $OUT/hairstyle.usda"
-echo "  preview                  $OUT/hairstyle.png"
+echo "haar: \"$PROMPT\""
+echo "  strands (USC .data)      $OUT/sample_000.data"
+echo "  strands (PLY, Blender)   $OUT/sample_000.ply"
+echo "  strands (USD curves)     $OUT/sample_000.usda"
+echo "  guide strands            $OUT/sample_000_guides.ply"
+echo "  latent map               $OUT/sample_000_latent.safetensors"
+echo "  preview                  $OUT/sample_000.png"

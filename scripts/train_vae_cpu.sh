@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the cpu strand VAE on the dataset of scripts/make_dataset.sh and encodes the dataset's latent
-# hair maps with it. Resumes a killed run. ~10 min on 2 cores.
+# hair maps with it. Resumes a killed run. ~27 min training + ~24 min encoding on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${HAAR_DATA:-out/data/synth_train.h5}

@@ -41,7 +41,7 @@ model:
     guide_resolution: 32
     scale: 0.0                        # 0 = measured: σ_data / std of the training latents
 train:
-  steps: 5000
+  steps: 4000
   grad_accumulation: 1
   lr: 3.0e-4
   beta1: 0.95

@@ -1,0 +1,169 @@
+// The product's benchmark table (docs/benchmarks.md): U-Net forward at the cpu and paper configs,
+// haar_sample end to end with its split, VAE decoding of 100k strands, upsampling, rendering and the
+// synthesis of one hairstyle — with machine, threads and LibTorch version. Writes JSON and Markdown.
+#include <spdlog/spdlog.h>
+#include <sys/utsname.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "haar/core/app.h"
+#include "haar/core/atomic_file.h"
+#include "haar/core/config.h"
+#include "haar/core/paths.h"
+#include "haar/core/runtime.h"
+#include "haar/data/synth.h"
+#include "haar/data/synth_config.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/generate.h"
+#include "haar/diffusion/hairstyle_files.h"
+#include "haar/diffusion/upsample.h"
+#include "haar/geometry/head_config.h"
+#include "haar/render/strand_renderer.h"
+
+namespace fs = std::filesystem;
+using namespace haar;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Median seconds of `runs` calls after one warm-up.
+double median_time(int runs, const std::function<void()>& f) {
+  f();
+  std::vector<double> t;
+  for (int i = 0; i < runs; ++i) {
+    const auto t0 = Clock::now();
+    f();
+    t.push_back(since(t0));
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+UNetOptions unet_from(const fs::path& config) {
+  ConfigReader root = ConfigReader::from_file(config);
+  ConfigReader model = root.section("model", true);
+  return read_unet_options(model.section("unet"));
+}
+
+std::string cpu_name() {
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_pipeline: the benchmark table of docs/benchmarks.md"};
+  CommonOptions common;
+  add_common_options(app, common);
+  std::string model_dir = (data_dir() / "models" / "default").string(), json_out = "out/bench/pipeline.json", md_out = "out/bench/pipeline.md";
+  int runs = 3, steps = 50;
+  bool paper = true;
+  std::int64_t strands = 100000;
+  app.add_option("--model", model_dir, "Model directory for the end-to-end run")->capture_default_str();
+  app.add_option("--runs", runs, "Timed runs per micro-benchmark (median)")->capture_default_str();
+  app.add_option("--steps", steps, "Sampling steps of the end-to-end run")->capture_default_str();
+  app.add_option("--strands", strands, "Dense strands of the end-to-end run")->capture_default_str();
+  app.add_option("--paper", paper, "Also time the paper-config U-Net (860 M parameters, ~3.5 GB)")->capture_default_str();
+  app.add_option("--json", json_out, "JSON output")->capture_default_str();
+  app.add_option("--md", md_out, "Markdown table output")->capture_default_str();
+  return run_app(app, argc, argv, [&] {
+    apply_common_options(common);
+    const torch::Device device(device_name(select_device(common.device)));
+    nlohmann::json j;
+    utsname u{};
+    uname(&u);
+    j["machine"] = {{"cpu", cpu_name()}, {"cores", hardware_threads()}, {"threads", torch::get_num_threads()}, {"device", device.str()},
+                    {"torch", torch_version()}, {"kernel", std::string(u.release)}};
+    std::vector<std::pair<std::string, double>> rows;  // (what, seconds)
+
+    // U-Net forward, batch 2 (one CFG pair), 32×32 guides.
+    for (const char* preset : {"cpu", "paper"}) {
+      if (std::string(preset) == "paper" && !paper) continue;
+      torch::manual_seed(0);
+      UNet unet(unet_from(config_dir() / "diffusion" / (std::string(preset) + ".yaml")));
+      unet->to(device);
+      unet->eval();
+      torch::InferenceMode guard;
+      const auto& o = unet->options();
+      const torch::Tensor x = torch::randn({2, o.in_channels, 32, 32}, device), s = torch::full({2}, 1.0, device);
+      const torch::Tensor ctx = torch::randn({2, 8, o.context_dim}, device);
+      const double t = median_time(runs, [&] { unet->forward(x, s, ctx); });
+      rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2", t});
+    }
+
+    // haar_sample end to end, split by stage.
+    {
+      const auto t0 = Clock::now();
+      DiffusionModel model(model_dir, device);
+      const Head head = load_configured_head({});
+      const ScalpMap guides = guide_scalp(head, model.config().guide_resolution);
+      const ScalpMap target = load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, strands), head_fingerprint(head));
+      const double t_load = since(t0);
+      auto t1 = Clock::now();
+      const TextCondition c = model.encode({"long wavy hair with curtain bangs"});
+      const double t_text = since(t1);
+      GenerateOptions g;
+      g.steps = steps;
+      t1 = Clock::now();
+      const torch::Tensor z = sample_latents(*model.net(), c, {0}, g);
+      const double t_denoise = since(t1);
+      t1 = Clock::now();
+      const LatentMap map = guide_latent_map(z[0], model.config().latent_scale, guides);
+      const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
+      const double t_guides = since(t1);
+      t1 = Clock::now();
+      const Strands dense = upsample_hairstyle(*model.vae(), map, guides, target, {}, device, strands);
+      const double t_dense = since(t1);
+      t1 = Clock::now();
+      write_hairstyle_files("out/bench/e2e", dense, guide_strands, map, head, {"data", "png"}, {{"prompt", "bench"}});
+      const double t_write = since(t1);
+      const double total = since(t0);
+      j["haar_sample"] = {{"load_s", t_load}, {"text_s", t_text}, {"denoise_s", t_denoise}, {"guides_s", t_guides},
+                          {"upsample_decode_s", t_dense}, {"write_s", t_write}, {"total_s", total}, {"steps", steps},
+                          {"strands", dense.num_strands()}};
+      rows.push_back({"haar_sample end to end (" + std::to_string(steps) + " steps, " + std::to_string(dense.num_strands()) + " strands)", total});
+      rows.push_back({"  · load model + scalp maps", t_load});
+      rows.push_back({"  · text encoding", t_text});
+      rows.push_back({"  · denoising (CFG pair per step)", t_denoise});
+      rows.push_back({"  · guide decoding", t_guides});
+      rows.push_back({"  · upsampling + dense decoding", t_dense});
+      rows.push_back({"  · writing .data + PNG (3 views)", t_write});
+
+      // Components on their own.
+      torch::InferenceMode guard;
+      const torch::Tensor lat = torch::randn({100000, model.vae()->options().latent}, device);
+      rows.push_back({"VAE decoding, 100k strands (batched 8192)", median_time(runs, [&] {
+                        for (std::int64_t s = 0; s < lat.size(0); s += 8192) model.vae()->decode(lat.slice(0, s, std::min<std::int64_t>(lat.size(0), s + 8192)));
+                      })});
+      const torch::Tensor sim = torch::ones({guides.T, guides.T});
+      rows.push_back({"upsampling latents to " + std::to_string(target.num_valid()) + " texels (mixed)",
+                      median_time(runs, [&] { upsample_latent_map(map, sim, target, {}); })});
+      RenderOptions ro;
+      rows.push_back({"render 1024², " + std::to_string(dense.num_strands()) + " strands", median_time(runs, [&] { render_hair(dense, &head.mesh, ro); })});
+      const SynthConfig sc = read_synth_config(ConfigReader::from_file(config_dir() / "data" / "synth.yaml").section("synth"));
+      const Synthesizer synth(head, sc);
+      int k = 0;
+      rows.push_back({"synthesis of one hairstyle", median_time(runs, [&] { synth.grow(synth.draw_attributes(1, static_cast<std::uint64_t>(k)), 1, static_cast<std::uint64_t>(k)); ++k; })});
+    }
+
+    for (const auto& [what, s] : rows) j["rows"].push_back({{"what", what}, {"seconds", s}});
+    fs::create_directories(fs::path(json_out).parent_path());
+    write_file_atomic(json_out, [&](std::ostream& o) { o << j.dump(2) << '\n'; }, false);
+    write_file_atomic(md_out, [&](std::ostream& o) {
+      o << "Machine: " << j["machine"]["cpu"].get<std::string>() << ", " << j["machine"]["cores"].get<int>() << " cores, "
+        << j["machine"]["threads"].get<int>() << " LibTorch threads, device " << device.str() << ", LibTorch " << torch_version()
+        << ".\n\n| what | time |\n| --- | --- |\n";
+      for (const auto& [what, s] : rows) o << "| " << what << " | " << (s < 1 ? fmt::format("{:.1f} ms", 1000 * s) : fmt::format("{:.2f} s", s)) << " |\n";
+    }, false);
+    for (const auto& [what, s] : rows) std::printf("%-64s %10.4f s\n", what.c_str(), s);
+    return 0;
+  });
+}
