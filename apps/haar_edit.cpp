@@ -17,6 +17,7 @@
 #include "haar/diffusion/upsample.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_config.h"
+#include "haar/geometry/mesh_query.h"
 #include "haar/io/hair_io.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/strand_renderer.h"
@@ -114,6 +115,7 @@ int main(int argc, char** argv) {
                                         : ScalpMap{};
     fs::create_directories(out);
     const HeadLandmarks landmarks = head_landmarks(head);
+    const HeadSdf sdf(head.mesh);
     const torch::Tensor x_in = in.latents.to(torch::kFloat) * model.config().latent_scale;
     const torch::Tensor m = in.mask.to(torch::kFloat);
     const auto masked_rms = [&](const torch::Tensor& a, const torch::Tensor& b) {
@@ -133,10 +135,12 @@ int main(int argc, char** argv) {
     labels.push_back("input");
     for (std::size_t i = 0; i < r.latents.size(); ++i) {
       const LatentMap map = guide_latent_map(r.latents[i], model.config().latent_scale, guides);
-      const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
+      Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       UpsampleOptions uo;
       uo.seed = common.seed;
-      const Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, strands) : guide_strands;
+      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, strands) : guide_strands;
+      push_out_of_head(guide_strands, sdf, head.mesh);
+      push_out_of_head(dense, sdf, head.mesh);
       char name[32];
       std::snprintf(name, sizeof name, "alpha_%.2f", o.alphas[i]);
       write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,

@@ -14,6 +14,7 @@
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/head_config.h"
+#include "haar/geometry/mesh_query.h"
 #include "haar/text/precomputed_embeddings.h"
 
 namespace fs = std::filesystem;
@@ -57,6 +58,7 @@ int main(int argc, char** argv) {
   std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed";
   int n = 1, steps = 50, states = 5, resolution = 0, batch = 8;
   double cfg = 1.5;
+  bool no_collide = false;
   std::int64_t strands = 100000;
   app.add_option("--prompt,-p", prompts, "Text prompt(s), e.g. \"long wavy hair with curtain bangs\"");
   app.add_option("--prompts", prompt_file, "File with one prompt per line");
@@ -75,6 +77,7 @@ int main(int argc, char** argv) {
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
   app.add_option("--interpolate", interpolate, "Two prompts to walk between, with shared noise")->expected(2)->excludes(n_opt);
   app.add_option("--states", states, "Interpolation states")->capture_default_str()->check(CLI::Range(2, 1000));
+  app.add_flag("--no-collide", no_collide, "Keep decoded points that lie inside the head (default: push them out)");
   app.add_option("--condition", condition, "Precomputed condition file (.safetensors) instead of a prompt");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
@@ -92,6 +95,7 @@ int main(int argc, char** argv) {
     const Head head = load_configured_head(HeadConfig{});
     const int P = model.config().guide_resolution;
     const ScalpMap guides = guide_scalp(head, P);
+    const std::unique_ptr<HeadSdf> sdf = no_collide ? nullptr : std::make_unique<HeadSdf>(head.mesh);
 
     // One row per output: its condition, its label and its noise stream.
     TextCondition cond;
@@ -142,10 +146,14 @@ int main(int argc, char** argv) {
 
     for (std::int64_t i = 0; i < z.size(0); ++i) {
       const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
-      const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
+      Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       uo.seed = derive_seed(common.seed, "upsample", noise_ids[static_cast<std::size_t>(i)]);
-      const Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands)
-                                     : guide_strands;
+      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands)
+                               : guide_strands;
+      if (sdf) {
+        push_out_of_head(guide_strands, *sdf, head.mesh);
+        push_out_of_head(dense, *sdf, head.mesh);
+      }
       char name[32];
       std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));
       const auto files = write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,

@@ -15,6 +15,7 @@
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/eval/evaluation.h"
+#include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
 #include "haar/train/diffusion_training.h"
@@ -113,6 +114,17 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   haar::UpsampleOptions uo;
   const haar::Strands dense = haar::upsample_hairstyle(*model.vae(), map, guides, target, uo, torch::kCPU, 500);
   CHECK(dense.num_strands() == 500);
+  // A random VAE decodes strands through the head; the push-out leaves none inside.
+  haar::Strands pushed = dense;
+  const haar::HeadSdf sdf(t.head.mesh);
+  haar::Strands inside;
+  const float p[6] = {0.f, 1.7f, 0.f, 0.f, 1.75f, 0.f};  // the head's centre region
+  inside.add_strand(p, 2);
+  CHECK(haar::penetration_fraction(inside, sdf) == 1.0);
+  CHECK(haar::push_out_of_head(inside, sdf, t.head.mesh) == 2);
+  CHECK(haar::penetration_fraction(inside, sdf) == 0.0);
+  haar::push_out_of_head(pushed, sdf, t.head.mesh);
+  CHECK(haar::penetration_fraction(pushed, sdf) == 0.0);
   const auto files = haar::write_hairstyle_files(t.dir / "out" / "s0", dense, guide_strands, map, t.head, {"data", "ply", "png"},
                                                  {{"prompt", "long wavy hair"}});
   for (const auto& f : files) CHECK(fs::exists(f));

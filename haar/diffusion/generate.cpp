@@ -4,6 +4,8 @@
 
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
+#include "haar/data/synth_shrinkwrap.h"
+#include "haar/geometry/mesh_query.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edm.h"
 
@@ -51,6 +53,14 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
     out.push_back(sample(denoise, x, sigmas, [&](int) { return draw(); }, o.sampler));
   }
   return torch::cat(out);
+}
+
+std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, const TriMesh& head, float clearance) {
+  Eigen::AlignedBox3f region;
+  for (Eigen::Index v = 0; v < head.V.rows(); ++v) region.extend(head.V.row(v).transpose());
+  region.min().array() -= clearance + sdf.voxel();
+  region.max().array() += clearance + sdf.voxel();
+  return shrinkwrap(hair.raw_points().data(), hair.num_points(), sdf, clearance, region);
 }
 
 ScalpMap guide_scalp(const Head& head, int P) { return load_or_build_scalp_map(head.scalp, P, head_fingerprint(head)); }

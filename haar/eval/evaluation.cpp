@@ -214,13 +214,16 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   }
 
   // Plausibility.
-  double pen_gen = 0, pen_ref = 0, bald_gen = 0, bald_ref = 0;
+  double pen_gen = 0, pen_raw = 0, pen_ref = 0, bald_gen = 0, bald_ref = 0;
   std::vector<float> len_gen, len_ref, curv_gen, curv_ref;
   const auto bald = [](const torch::Tensor& flat) {  // guide strands shorter than 3 mm
     const torch::Tensor p = flat.view({flat.size(0), -1, 3});
     return ((p.slice(1, 1) - p.slice(1, 0, -1)).norm(2, 2).sum(1) < 0.003f).to(torch::kDouble).mean().item<double>();
   };
   for (std::int64_t i = 0; i < N; ++i) {
+    // Raw decoder output, then what haar_sample writes (points pushed out of the head).
+    pen_raw += penetration_fraction(gen.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
+    push_out_of_head(gen.dense[static_cast<std::size_t>(i)], sdf, head.mesh);
     pen_gen += penetration_fraction(gen.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
     pen_ref += penetration_fraction(ref.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
     bald_gen += bald(gen.strands[static_cast<std::size_t>(i)]) / static_cast<double>(N);
@@ -255,6 +258,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   sum.texture = hj["texture"].get<double>();
   sum.bangs = hj["bangs"].get<double>();
   sum.penetration = pen_gen;
+  sum.penetration_raw = pen_raw;
   sum.bald_fraction = bald_gen;
   // Generated samples closer to the references than the references are to each other: copies.
   sum.memorisation_flag = latent.nna < 0.35 || strands.nna < 0.35;
@@ -270,7 +274,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
   j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},
                        {"samples", per_prompt}};
-  j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
+  j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_generated_raw", pen_raw}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
                        {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
   write_file_atomic(out_dir / "report.json", [&](std::ostream& s) { s << j.dump(2) << '\n'; }, false);
   write_file_atomic(out_dir / "report.md", [&](std::ostream& s) {
@@ -292,12 +296,14 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
       s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture "
         << pct(user.json()["texture"].get<double>()) << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
     s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
-      << fmt::format("| points inside the head | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
+      << fmt::format("| points inside the head (as written, after the push-out) | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
+      << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
       << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
       << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
   }, false);
-  spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} %", latent.nna,
-               strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs), 100 * pen_gen);
+  spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} % (raw {:.3f} %)",
+               latent.nna, strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs),
+               100 * pen_gen, 100 * pen_raw);
   return sum;
 }
 

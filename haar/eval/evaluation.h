@@ -32,7 +32,7 @@ struct EvalOptions {
 struct EvalSummary {
   double nna_latent = 0, nna_strands = 0, cov_latent = 0, mmd_latent = 0;
   double length_exact = 0, length_within_one = 0, texture = 0, bangs = 0;
-  double penetration = 0, bald_fraction = 0;
+  double penetration = 0, penetration_raw = 0, bald_fraction = 0;  // after / before the push-out
   bool memorisation_flag = false;
 };
 
