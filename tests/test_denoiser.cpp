@@ -31,4 +31,19 @@ TEST_CASE("denoiser: zero network gives c_skip x; loss equals the x0-space form"
   // Off-scalp texels add nothing to the loss (they still reach the network as input, as in the reference).
   CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, torch::zeros_like(mask), o).item<double>() == 0.0);
   CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, {}, o).item<double>() > loss.item<double>());
+
+  // Every weighting is the scalar edm::loss_weight per sample, applied to the unweighted F-space error.
+  haar::DenoiserOptions u;
+  u.weighting = haar::edm::Weighting::Uniform;
+  for (auto w : {haar::edm::Weighting::SoftMinSnr, haar::edm::Weighting::MinSnr, haar::edm::Weighting::Snr}) {
+    haar::DenoiserOptions ow;
+    ow.weighting = w;
+    double expected = 0;
+    for (int b = 0; b < 2; ++b) {
+      const auto sl = [&](const torch::Tensor& t) { return t.slice(0, b, b + 1); };
+      expected += haar::denoiser_loss(*unet, sl(x0), sl(n), sl(sigma), sl(ctx), {}, sl(mask), u).item<double>() *
+                  haar::edm::loss_weight(sigma[b].item<double>(), 0.5, w, ow.min_snr_gamma) / 2;
+    }
+    CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, mask, ow).item<double>() == Approx(expected).epsilon(1e-4));
+  }
 }

@@ -17,6 +17,20 @@ Scalings scalings(const torch::Tensor& sigma, double sd) {
   return k;
 }
 
+// edm::loss_weight for a batch of σ, on σ's device (no host round trip per step).
+torch::Tensor loss_weights(const torch::Tensor& sigma, const DenoiserOptions& o) {
+  const double d2 = o.sigma_data * o.sigma_data;
+  const torch::Tensor s2 = sigma.to(torch::kDouble).pow(2);
+  const torch::Tensor cout2 = s2 * d2 / (s2 + d2), snr = d2 / s2;
+  switch (o.weighting) {
+    case edm::Weighting::SoftMinSnr: return cout2 * snr / (1 + snr) / d2;
+    case edm::Weighting::MinSnr: return cout2 * snr.clamp_max(o.min_snr_gamma) / d2;
+    case edm::Weighting::Snr: return cout2 * snr / d2;
+    case edm::Weighting::Uniform: return torch::ones_like(s2);
+  }
+  return torch::ones_like(s2);
+}
+
 }  // namespace
 
 torch::Tensor denoise(UNetImpl& unet, const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
@@ -33,12 +47,7 @@ torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch
   const torch::Tensor target = (x0 - k.skip * noised) / k.out;
   torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
   if (mask.defined()) diff = diff * mask.to(diff.dtype());
-  std::vector<double> w(static_cast<std::size_t>(sigma.size(0)));
-  const torch::Tensor s = sigma.detach().to(torch::kCPU, torch::kDouble).contiguous();
-  for (std::size_t b = 0; b < w.size(); ++b)
-    w[b] = edm::loss_weight(s.data_ptr<double>()[b], o.sigma_data, o.weighting, o.min_snr_gamma);
-  const torch::Tensor weights = torch::tensor(w, torch::kDouble).to(diff.options());
-  return (weights * diff.pow(2).flatten(1).mean(1)).mean();
+  return (loss_weights(sigma.detach(), o).to(diff.dtype()) * diff.pow(2).flatten(1).mean(1)).mean();
 }
 
 }  // namespace haar
