@@ -4,6 +4,7 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/models/unet.h"
+#include "test_util.h"
 #include "torch_test_util.h"
 
 namespace {
@@ -81,4 +82,22 @@ TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet
   CHECK(o.model_channels == 64);
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("channel_mult: [1, 3]\nmodel_channels: 40\n", "u.yaml")),
                     Catch::Contains("multiple of 32"));
+}
+
+TEST_CASE("a checkpoint laid out like haar_diffusion.pth loads by name into the U-Net", "[unet][checkpoint]") {
+  const auto fixture = std::filesystem::path(HAAR_TEST_DIR) / "fixtures" / "checkpoints" / "haar_unet_layout.pt";
+  haar::UNetOptions o = haar::testing::tiny_unet_options(4, 16);  // the config make_checkpoints.py lays out
+  haar::UNet unet(o);
+  haar::load_reference_unet(*unet, fixture);
+  const auto params = unet->named_parameters();
+  // Every fixture tensor is one repeated value, distinct per tensor: check a few by name.
+  CHECK(params["out.2.weight"].min().item<float>() == params["out.2.weight"].max().item<float>());
+  CHECK(params["input_blocks.4.1.transformer_blocks.0.attn2.to_k.weight"].size(1) == 16);
+  CHECK(params["time_embed.0.weight"].mean().item<float>() != params["time_embed.2.weight"].mean().item<float>());
+  // Another config does not match the layout; a file without the state dict says what it expected.
+  o.num_res_blocks = 1;
+  haar::UNet other(o);
+  CHECK_THROWS_WITH(haar::load_reference_unet(*other, fixture), Catch::Contains("haar_unet_layout.pt [model_ema]"));
+  CHECK_THROWS_WITH(haar::load_reference_unet(*unet, std::filesystem::path(HAAR_TEST_DIR) / "fixtures" / "checkpoints" / "single_entry.pt"),
+                    Catch::Contains("no 'model_ema'"));
 }

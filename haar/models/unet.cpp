@@ -6,6 +6,8 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/io/checkpoint_torch.h"
+#include "haar/io/torch_checkpoint.h"
 
 namespace haar {
 namespace {
@@ -244,6 +246,14 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
     skips.pop_back();
   }
   return out->forward(h);
+}
+
+void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema) {
+  const char* part = use_ema ? "model_ema" : "model";
+  const Checkpoint ckpt = read_torch_checkpoint(checkpoint);
+  const auto tensors = ckpt.sub(part);
+  if (tensors.empty()) throw IoError(checkpoint.string() + ": no '" + part + "' state dict; is this HAAR's haar_diffusion.pth?");
+  load_state_dict(unet, tensors, checkpoint.string() + " [" + part + "]");
 }
 
 }  // namespace haar

@@ -5,6 +5,7 @@
 // (input_blocks.N.M…, middle_block, output_blocks, out, time_embed), so published weights load by name.
 #include <torch/torch.h>
 
+#include <filesystem>
 #include <functional>
 #include <vector>
 
@@ -59,6 +60,11 @@ class UNetImpl : public torch::nn::Module {
   UNetOptions options_;
 };
 TORCH_MODULE(UNet);
+
+// Fills `unet` from a published HAAR checkpoint (`haar_diffusion.pth`, a torch.save pickle read natively)
+// by name: its `model_ema` state dict (or `model` with use_ema = false). Strict: every key and shape must
+// match the configured U-Net; errors name the file and the key.
+void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema = true);
 
 // Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);
