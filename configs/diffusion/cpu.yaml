@@ -35,13 +35,13 @@ model:
     module: ""
   denoiser:
     sigma_data: 0.5
-    weighting: soft_min_snr           # soft_min_snr | min_snr | snr | uniform
+    weighting: uniform                # soft_min_snr (the reference) | min_snr | snr | uniform (EDM: 1/c_out² in x0 space)
     min_snr_gamma: 5.0
   latents:
     guide_resolution: 32
     scale: 0.0                        # 0 = measured: σ_data / std of the training latents
 train:
-  steps: 4000
+  steps: 2500
   grad_accumulation: 1
   lr: 3.0e-4
   beta1: 0.95
