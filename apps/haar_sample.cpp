@@ -15,6 +15,8 @@
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
+#include "haar/render/contact_sheet.h"
+#include "haar/render/strand_renderer.h"
 #include "haar/text/precomputed_embeddings.h"
 
 namespace fs = std::filesystem;
@@ -55,7 +57,7 @@ int main(int argc, char** argv) {
   add_common_options(app, common);
   std::vector<std::string> prompts, interpolate;
   std::string prompt_file, model_dir = (data_dir() / "models" / "default").string(), out = "out/samples", condition;
-  std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed";
+  std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed", sheet;
   int n = 1, steps = 50, states = 5, resolution = 0, batch = 8;
   double cfg = 1.5;
   bool no_collide = false;
@@ -77,6 +79,7 @@ int main(int argc, char** argv) {
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
   app.add_option("--interpolate", interpolate, "Two prompts to walk between, with shared noise")->expected(2)->excludes(n_opt);
   app.add_option("--states", states, "Interpolation states")->capture_default_str()->check(CLI::Range(2, 1000));
+  app.add_option("--sheet", sheet, "Also write one captioned contact sheet of all samples (PNG, three-quarter view)");
   app.add_flag("--no-collide", no_collide, "Keep decoded points that lie inside the head (default: push them out)");
   app.add_option("--condition", condition, "Precomputed condition file (.safetensors) instead of a prompt");
   return run_app(app, argc, argv, [&] {
@@ -144,6 +147,7 @@ int main(int argc, char** argv) {
     const torch::Tensor z = sample_latents(*model.net(), cond, noise_ids, g, [&](std::int64_t done, std::int64_t) { bar.set(done); });
     bar.done();
 
+    std::vector<Image> cells;
     for (std::int64_t i = 0; i < z.size(0); ++i) {
       const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
       Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
@@ -158,7 +162,18 @@ int main(int argc, char** argv) {
       std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));
       const auto files = write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,
                                                {{"prompt", labels[static_cast<std::size_t>(i)]}, {"seed", std::to_string(common.seed)}});
+      if (!sheet.empty()) {
+        RenderOptions ro;
+        ro.width = ro.height = 384;
+        ro.view = View::ThreeQuarter;
+        cells.push_back(render_hair(dense, &head.mesh, ro));
+      }
       spdlog::info("{}: \"{}\" — {} strands → {}", name, labels[static_cast<std::size_t>(i)], dense.num_strands(), files.front().string());
+    }
+    if (!sheet.empty()) {
+      SheetOptions so;
+      so.caption_lines = 2;
+      write_png(sheet, contact_sheet(cells, labels, so));
     }
     spdlog::info("wrote {} hairstyle(s) to {}", z.size(0), out);
     return 0;
