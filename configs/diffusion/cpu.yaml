@@ -35,7 +35,7 @@ model:
     module: ""
   denoiser:
     sigma_data: 0.5
-    weighting: uniform                # soft_min_snr (the reference) | min_snr | snr | uniform (EDM: 1/c_out² in x0 space)
+    weighting: uniform                # soft_min_snr (the reference) | min_snr | snr | uniform (EDM); docs/config.md
     min_snr_gamma: 5.0
   latents:
     guide_resolution: 32
