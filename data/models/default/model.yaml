@@ -1,0 +1,29 @@
+# haar diffusion model (written by train_diffusion). Keys: docs/config.md#diffusion
+model:
+  unet:
+    in_channels: 64
+    out_channels: 64
+    model_channels: 32
+    num_res_blocks: 2
+    attention_resolutions: [4]
+    channel_mult: [1, 2, 4]
+    num_heads: 4
+    transformer_depth: 1
+    context_dim: 128
+    sigma_embedding: raw
+  text:
+    encoder: transformer
+    vocab: vocab.txt
+    width: 128
+    layers: 3
+    heads: 4
+    max_length: 48
+    embeddings: ""
+    module: ""
+  denoiser:
+    sigma_data: 0.5
+    weighting: uniform
+    min_snr_gamma: 5
+  latents:
+    guide_resolution: 32
+    scale: 0.25536703763437912
