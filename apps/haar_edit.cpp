@@ -138,9 +138,9 @@ int main(int argc, char** argv) {
       Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       UpsampleOptions uo;
       uo.seed = common.seed;
-      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, strands) : guide_strands;
-      push_out_of_head(guide_strands, sdf, head.mesh);
-      push_out_of_head(dense, sdf, head.mesh);
+      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, strands, 8192, &guide_strands) : guide_strands;
+      push_out_of_head(guide_strands, sdf);
+      push_out_of_head(dense, sdf);
       char name[32];
       std::snprintf(name, sizeof name, "alpha_%.2f", o.alphas[i]);
       write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,

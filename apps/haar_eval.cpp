@@ -1,8 +1,6 @@
 // haar_eval: distribution metrics, prompt faithfulness and physical plausibility of a trained model.
 #include <spdlog/spdlog.h>
 
-#include <fstream>
-
 #include "haar/core/app.h"
 #include "haar/core/error.h"
 #include "haar/core/paths.h"
@@ -11,6 +9,7 @@
 #include "haar/data/dataset_synth.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/eval/evaluation.h"
+#include "haar/text/prompt_file.h"
 
 namespace fs = std::filesystem;
 using namespace haar;
@@ -37,12 +36,7 @@ int main(int argc, char** argv) {
     apply_common_options(common);
     o.sampling.sampler.sampler = sampler_from_string(sampler);
     o.sampling.seed = common.seed;
-    if (!prompts_file.empty()) {
-      std::ifstream in(prompts_file);
-      if (!in) throw IoError(prompts_file + ": cannot open the prompt file");
-      for (std::string line; std::getline(in, line);)
-        if (line.find_first_not_of(" \t\r") != std::string::npos && line[line.find_first_not_of(" \t")] != '#') o.user_prompts.push_back(line);
-    }
+    if (!prompts_file.empty()) o.user_prompts = read_prompt_file(prompts_file);
     Dataset dataset(data);
     dataset.set_synth_source(make_synth_source(data));
     const torch::Device device(device_name(select_device(common.device)));

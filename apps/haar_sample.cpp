@@ -1,8 +1,6 @@
 // haar_sample: text → hairstyle with a trained diffusion model.
 #include <spdlog/spdlog.h>
 
-#include <fstream>
-
 #include "haar/core/app.h"
 #include "haar/core/error.h"
 #include "haar/core/paths.h"
@@ -18,23 +16,12 @@
 #include "haar/render/contact_sheet.h"
 #include "haar/render/strand_renderer.h"
 #include "haar/text/precomputed_embeddings.h"
+#include "haar/text/prompt_file.h"
 
 namespace fs = std::filesystem;
 using namespace haar;
 
 namespace {
-
-std::vector<std::string> read_prompt_file(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError(path.string() + ": cannot open the prompt file");
-  std::vector<std::string> out;
-  for (std::string line; std::getline(in, line);) {
-    line.erase(line.find_last_not_of(" \t\r") + 1);
-    if (line.find_first_not_of(" \t") != std::string::npos && line[line.find_first_not_of(" \t")] != '#') out.push_back(line);
-  }
-  if (out.empty()) throw ConfigError(path.string() + ": no prompts (one per line; # starts a comment)");
-  return out;
-}
 
 // Linear walk between two conditions, padded to a common length. The end states attend to exactly their
 // prompt's tokens (so they equal plain samples of A and B); states in between to the tokens of either.
@@ -152,11 +139,11 @@ int main(int argc, char** argv) {
       const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
       Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       uo.seed = derive_seed(common.seed, "upsample", noise_ids[static_cast<std::size_t>(i)]);
-      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands)
+      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands, 8192, &guide_strands)
                                : guide_strands;
       if (sdf) {
-        push_out_of_head(guide_strands, *sdf, head.mesh);
-        push_out_of_head(dense, *sdf, head.mesh);
+        push_out_of_head(guide_strands, *sdf);
+        push_out_of_head(dense, *sdf);
       }
       char name[32];
       std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));

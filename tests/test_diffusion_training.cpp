@@ -121,9 +121,9 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   const float p[6] = {0.f, 1.7f, 0.f, 0.f, 1.75f, 0.f};  // the head's centre region
   inside.add_strand(p, 2);
   CHECK(haar::penetration_fraction(inside, sdf) == 1.0);
-  CHECK(haar::push_out_of_head(inside, sdf, t.head.mesh) == 2);
+  CHECK(haar::push_out_of_head(inside, sdf) == 2);
   CHECK(haar::penetration_fraction(inside, sdf) == 0.0);
-  haar::push_out_of_head(pushed, sdf, t.head.mesh);
+  haar::push_out_of_head(pushed, sdf);
   CHECK(haar::penetration_fraction(pushed, sdf) == 0.0);
   const auto files = haar::write_hairstyle_files(t.dir / "out" / "s0", dense, guide_strands, map, t.head, {"data", "ply", "png"},
                                                  {{"prompt", "long wavy hair"}});

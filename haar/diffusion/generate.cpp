@@ -55,11 +55,9 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
   return torch::cat(out);
 }
 
-std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, const TriMesh& head, float clearance) {
-  Eigen::AlignedBox3f region;
-  for (Eigen::Index v = 0; v < head.V.rows(); ++v) region.extend(head.V.row(v).transpose());
-  region.min().array() -= clearance + sdf.voxel();
-  region.max().array() += clearance + sdf.voxel();
+std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance) {
+  // The SDF grid covers the head plus a margin wider than any clearance: outside it no point is near.
+  const Eigen::AlignedBox3f region(sdf.origin(), sdf.origin() + (sdf.dims() - Eigen::Vector3i::Ones()).cast<float>() * sdf.voxel());
   return shrinkwrap(hair.raw_points().data(), hair.num_points(), sdf, clearance, region);
 }
 

@@ -44,6 +44,6 @@ LatentMap guide_latent_map(const torch::Tensor& normalised, double latent_scale,
 // Pushes points that decoding left inside (or nearer than `clearance` to) the head out along the SDF
 // gradient, as the synthesiser's last operator does for its own data. Returns how many points moved.
 class HeadSdf;
-std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, const TriMesh& head, float clearance = 8e-4f);
+std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance = 8e-4f);
 
 }  // namespace haar

@@ -293,7 +293,7 @@ LatentMap upsample_latent_map(const LatentMap& guide, const torch::Tensor& simil
 
 Strands upsample_hairstyle(StrandVAEImpl& vae, const LatentMap& guide, const ScalpMap& guide_scalp,
                            const ScalpMap& target, const UpsampleOptions& options, torch::Device device,
-                           std::int64_t max_strands, std::int64_t batch) {
+                           std::int64_t max_strands, std::int64_t batch, const Strands* decoded_guides) {
   const std::int64_t P = check_guide(guide, "upsample_hairstyle");
   if (guide_scalp.T != P)
     throw ShapeError("upsample_hairstyle: guide scalp map has resolution " + std::to_string(guide_scalp.T) +
@@ -305,7 +305,12 @@ Strands upsample_hairstyle(StrandVAEImpl& vae, const LatentMap& guide, const Sca
     torch::NoGradGuard no_grad;
     const torch::Tensor decodable = guide.mask.to(torch::kCPU, torch::kBool) & valid_mask_of(guide_scalp);
     if (decodable.any().item<bool>()) {
-      const Strands strands = decode_latent_map(vae, guide_scalp, LatentMap{guide.latents.cpu(), decodable}, device, batch);
+      const auto count = decodable.sum().item<std::int64_t>();
+      if (decoded_guides && static_cast<std::int64_t>(decoded_guides->num_strands()) != count)
+        throw ShapeError("upsample_hairstyle: " + std::to_string(decoded_guides->num_strands()) + " decoded guides for " +
+                         std::to_string(count) + " decodable guide cells");
+      const Strands strands =
+          decoded_guides ? *decoded_guides : decode_latent_map(vae, guide_scalp, LatentMap{guide.latents.cpu(), decodable}, device, batch);
       similarity = strand_similarity(guide_segments(strands, decodable), decodable);
     } else {
       similarity = torch::zeros({P, P});

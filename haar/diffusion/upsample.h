@@ -75,10 +75,12 @@ LatentMap upsample_latent_map(const LatentMap& guide, const torch::Tensor& simil
 // `target` and decodes the dense map with decode_latent_map in chunks of `batch`. max_strands = 0
 // decodes every valid target texel (row-major order); otherwise a seeded random subset of that many
 // texels (kept in row-major order; the noise at a texel does not depend on the subset). The VAE must
-// live on `device`.
+// live on `device`. Callers that have already decoded the guides (decode_latent_map of `guide` on
+// guide_scalp, one strand per decodable cell) pass them as `decoded_guides` to skip the second decode.
 Strands upsample_hairstyle(StrandVAEImpl& vae, const LatentMap& guide, const ScalpMap& guide_scalp,
                            const ScalpMap& target, const UpsampleOptions& options, torch::Device device = torch::kCPU,
-                           std::int64_t max_strands = 0, std::int64_t batch = 8192);
+                           std::int64_t max_strands = 0, std::int64_t batch = 8192,
+                           const Strands* decoded_guides = nullptr);
 
 // The smallest resolution R (2 ≤ R ≤ 1024) whose raster of `scalp` has at least n valid texels, found
 // from the coverage fraction of a 128² raster and then verified (and adjusted by ±1) by rasterising at

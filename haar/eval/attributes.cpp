@@ -178,6 +178,8 @@ RowMatrix3f smooth(const RowMatrix3f& p) {
   return q;
 }
 
+}  // namespace
+
 float mean_curvature(const RowMatrix3f& p) {
   float turning = 0, length = 0;
   for (Eigen::Index i = 0; i + 1 < p.rows(); ++i) {
@@ -189,6 +191,8 @@ float mean_curvature(const RowMatrix3f& p) {
   }
   return length > 0 ? turning / length : 0.f;
 }
+
+namespace {
 
 // Curl period in samples: the lag at which tangents first point most nearly opposite (half a turn of
 // a helix or half a wave), doubled. 0 when tangents never turn back (no periodic texture).

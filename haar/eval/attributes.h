@@ -51,6 +51,9 @@ struct AttributeMeasurement {
   float outer_offset = 0;  // 90th percentile of that distance: how far the mass stands off
 };
 
+// Total turning / arc length of a polyline (1/m): 0 when straight. The texture measurement's curvature.
+float mean_curvature(const RowMatrix3f& p);
+
 // Throws ShapeError for an empty strand set or a head without scalp UVs.
 AttributeMeasurement measure_hair(const Strands& strands, const Head& head, const HeadLandmarks& landmarks);
 inline HairAttributes measure_attributes(const Strands& strands, const Head& head, const HeadLandmarks& landmarks) {

@@ -18,6 +18,7 @@
 #include "haar/geometry/hair_map.h"
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
+#include "haar/geometry/strands_torch.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/histogram.h"
 #include "haar/render/strand_renderer.h"
@@ -37,12 +38,7 @@ struct GuideSet {
   torch::Tensor strand_tensor() const { return torch::stack(strands); }
 };
 
-torch::Tensor flat_strands(const Strands& s) {
-  const auto& p = s.all_points();
-  return torch::from_blob(const_cast<float*>(p.data()), {static_cast<std::int64_t>(s.num_strands()), static_cast<std::int64_t>(s.uniform_size() * 3)},
-                          torch::kFloat)
-      .clone();
-}
+torch::Tensor flat_strands(const Strands& s) { return strands_as_tensor(s).reshape({static_cast<std::int64_t>(s.num_strands()), -1}).clone(); }
 
 torch::Tensor texel_latents(const LatentMap& m) {
   const torch::Tensor flat = m.latents.flatten(1).t();  // [P*P, C]
@@ -51,28 +47,15 @@ torch::Tensor texel_latents(const LatentMap& m) {
 
 std::vector<float> strand_lengths(const Strands& s) {
   std::vector<float> out;
-  for (std::size_t i = 0; i < s.num_strands(); ++i) {
-    const auto p = s.strand(i);
-    float L = 0;
-    for (Eigen::Index k = 1; k < p.rows(); ++k) L += (p.row(k) - p.row(k - 1)).norm();
-    out.push_back(L);
-  }
+  for (std::size_t i = 0; i < s.num_strands(); ++i) out.push_back(strand_length(s, i));
   return out;
 }
 
-// Total turning / arc length (1/m) per strand: 0 for straight strands, 2π/period·… for curls.
+// The texture measurement's curvature per strand (strands shorter than 1 mm skipped).
 std::vector<float> strand_curvatures(const Strands& s) {
   std::vector<float> out;
-  for (std::size_t i = 0; i < s.num_strands(); ++i) {
-    const auto p = s.strand(i);
-    float turn = 0, L = 0;
-    for (Eigen::Index k = 1; k + 1 < p.rows(); ++k) {
-      const Eigen::Vector3f a = (p.row(k) - p.row(k - 1)).transpose(), b = (p.row(k + 1) - p.row(k)).transpose();
-      L += a.norm();
-      if (a.norm() > 1e-9f && b.norm() > 1e-9f) turn += std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.f, 1.f));
-    }
-    if (L > 1e-3f) out.push_back(turn / L);
-  }
+  for (std::size_t i = 0; i < s.num_strands(); ++i)
+    if (strand_length(s, i) > 1e-3f) out.push_back(mean_curvature(s.strand(i)));
   return out;
 }
 
@@ -157,10 +140,10 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     bar.done();
     return z;
   };
-  const auto dense_of = [&](const LatentMap& map, std::uint64_t id) {
+  const auto dense_of = [&](const LatentMap& map, std::uint64_t id, const Strands* decoded_guides) {
     UpsampleOptions uo;
     uo.seed = derive_seed(o.sampling.seed, "eval/upsample", id);
-    return upsample_hairstyle(*model.vae(), map, guides, dense_scalp, uo, device, o.dense_strands);
+    return upsample_hairstyle(*model.vae(), map, guides, dense_scalp, uo, device, o.dense_strands, 8192, decoded_guides);
   };
   const torch::Tensor z = generate(prompts, 0, "generate");
   std::vector<Image> gen_cells, ref_cells;
@@ -169,8 +152,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   for (std::int64_t i = 0; i < N; ++i) {
     const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
     gen.latents.push_back(texel_latents(map));
-    gen.strands.push_back(flat_strands(decode_latent_map(*model.vae(), guides, map, device)));
-    gen.dense.push_back(dense_of(map, static_cast<std::uint64_t>(i)));
+    const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
+    gen.strands.push_back(flat_strands(guide_strands));
+    gen.dense.push_back(dense_of(map, static_cast<std::uint64_t>(i), &guide_strands));
     if (i < 8) {
       gen_cells.push_back(render_hair(gen.dense.back(), &head.mesh, ro));
       ref_cells.push_back(render_hair(ref.dense[static_cast<std::size_t>(i)], &head.mesh, ro));
@@ -207,7 +191,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const LatentMap map = guide_latent_map(zf[static_cast<std::int64_t>(i)], model.config().latent_scale, guides);
-      const HairAttributes got = measure_attributes(dense_of(map, 1000000 + i), head, landmarks);
+      const HairAttributes got = measure_attributes(dense_of(map, 1000000 + i, nullptr), head, landmarks);
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
       per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
     }
@@ -223,7 +207,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   for (std::int64_t i = 0; i < N; ++i) {
     // Raw decoder output, then what haar_sample writes (points pushed out of the head).
     pen_raw += penetration_fraction(gen.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
-    push_out_of_head(gen.dense[static_cast<std::size_t>(i)], sdf, head.mesh);
+    push_out_of_head(gen.dense[static_cast<std::size_t>(i)], sdf);
     pen_gen += penetration_fraction(gen.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
     pen_ref += penetration_fraction(ref.dense[static_cast<std::size_t>(i)], sdf) / static_cast<double>(N);
     bald_gen += bald(gen.strands[static_cast<std::size_t>(i)]) / static_cast<double>(N);

@@ -127,18 +127,11 @@ double latent_std(const torch::Tensor& maps, const torch::Tensor& mask) {
   return m.permute({0, 2, 3, 1}).index({torch::indexing::Slice(), mask}).std().item<double>();
 }
 
-Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, const fs::path& vocab, StrandVAEImpl& vae,
+Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, const ConditionSource& prompts, StrandVAEImpl& vae,
                     const Head& head, const ScalpMap& guides, torch::Device device, std::int64_t step) {
   torch::NoGradGuard no_grad;
-  TextCondition cond;
-  if (c.model.text == TextSource::Transformer) {
-    cond = encode_with_transformer(*ema.text, WordPieceTokenizer(vocab), c.preview.prompts, device);
-  } else if (c.model.text == TextSource::Precomputed) {
-    cond = PrecomputedEmbeddings(c.model.embeddings).lookup(c.preview.prompts).to(device);
-  } else {
-    const TokenBatch b = WordPieceTokenizer(vocab).batch(c.preview.prompts, c.model.max_tokens);
-    cond = TorchScriptTextEncoder(c.model.torchscript, device).encode(b.ids.to(device), b.mask.to(device));
-  }
+  const auto n = static_cast<std::int64_t>(c.preview.prompts.size());
+  const TextCondition cond = prompts.rows(ema, torch::arange(n, torch::kLong));
   GenerateOptions g;
   g.steps = c.preview.steps;
   g.cfg_scale = c.preview.cfg_scale;
@@ -290,8 +283,11 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
         break;
       }
   }
+  CaptionTable preview_captions;
+  preview_captions.text = c.preview.prompts;
+  const ConditionSource preview_conditions(c.model, preview_captions, vocab, device);
   trainer.set_preview([&](torch::nn::Module&, std::int64_t step) {
-    write_png(run_dir / "preview.png", preview_sheet(*ema, c, vocab, *vae, head, guides, device, step));
+    write_png(run_dir / "preview.png", preview_sheet(*ema, c, preview_conditions, *vae, head, guides, device, step));
     return std::map<std::string, double>{};
   });
 
