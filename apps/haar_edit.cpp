@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
     fs::create_directories(out);
     const HeadLandmarks landmarks = head_landmarks(head);
     const HeadSdf sdf(head.mesh);
-    const torch::Tensor x_in = in.latents.to(torch::kFloat) * model.config().latent_scale;
+    const torch::Tensor x_in = model.config().latents.normalise(in.latents, in.mask);
     const torch::Tensor m = in.mask.to(torch::kFloat);
     const auto masked_rms = [&](const torch::Tensor& a, const torch::Tensor& b) {
       return ((a.cpu() - b.cpu()).pow(2) * m).sum().div(m.sum() * a.size(0)).sqrt().item<double>();
@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
     cells.push_back(render_hair(decode_latent_map(*model.vae(), guides, in, device), &head.mesh, ro));
     labels.push_back("input");
     for (std::size_t i = 0; i < r.latents.size(); ++i) {
-      const LatentMap map = guide_latent_map(r.latents[i], model.config().latent_scale, guides);
+      const LatentMap map = guide_latent_map(r.latents[i], model.config().latents, guides);
       Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       UpsampleOptions uo;
       uo.seed = common.seed;

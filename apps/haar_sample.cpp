@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
 
     std::vector<Image> cells;
     for (std::int64_t i = 0; i < z.size(0); ++i) {
-      const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
+      const LatentMap map = guide_latent_map(z[i], model.config().latents, guides);
       Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       uo.seed = derive_seed(common.seed, "upsample", noise_ids[static_cast<std::size_t>(i)]);
       Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands, 8192, &guide_strands)

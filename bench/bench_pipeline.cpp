@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
       const torch::Tensor z = sample_latents(*model.net(), c, {0}, g);
       const double t_denoise = since(t1);
       t1 = Clock::now();
-      const LatentMap map = guide_latent_map(z[0], model.config().latent_scale, guides);
+      const LatentMap map = guide_latent_map(z[0], model.config().latents, guides);
       const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       const double t_guides = since(t1);
       t1 = Clock::now();

@@ -67,6 +67,33 @@ struct TinyRun {
 
 }  // namespace
 
+TEST_CASE("train_diffusion with whitened latents stores the map and samples through it", "[diffusion][train]") {
+  TinyRun t("diffusion_whiten", 4);
+  t.config.model.normalization = haar::LatentNormalization::Whiten;
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  REQUIRE(fs::exists(t.run / "model" / "latents.safetensors"));
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  const haar::LatentNormalizer& n = model.config().latents;
+  CHECK(model.config().normalization == haar::LatentNormalization::Whiten);
+  // The training maps come out with standard deviation σ_d on the scalp.
+  const haar::LatentStore store(haar::latent_store_path(t.data));
+  const haar::LatentMap m0 = store.map(0);
+  const torch::Tensor z = n.normalise(m0.latents, m0.mask);
+  const double sd = z.permute({1, 2, 0}).index({m0.mask}).std().item<double>();
+  CHECK(sd == Approx(0.5).epsilon(0.35));
+  // A sampled map decodes through the inverse: back in raw space, zero off the scalp.
+  haar::GenerateOptions g;
+  g.steps = 2;
+  const torch::Tensor s = haar::sample_latents(*model.net(), model.encode({"long hair"}), {0}, g);
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  const haar::LatentMap raw = haar::guide_latent_map(s[0], n, guides);
+  CHECK((n.normalise(raw.latents, raw.mask) - s[0] * raw.mask.to(torch::kFloat)).abs().max().item<float>() < 1e-3);
+  CHECK(raw.latents.permute({1, 2, 0}).index({~raw.mask}).abs().max().item<float>() == 0.f);
+  // A whitened model without its map is refused.
+  fs::remove(t.run / "model" / "latents.safetensors");
+  CHECK_THROWS_AS(haar::DiffusionModel(t.run / "model", torch::kCPU), haar::IoError);
+}
+
 TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][train]") {
   TinyRun t("diffusion_e2e");
   REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
@@ -107,7 +134,7 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(!torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g), b));
 
   const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
-  const haar::LatentMap map = haar::guide_latent_map(a[0], model.config().latent_scale, guides);
+  const haar::LatentMap map = haar::guide_latent_map(a[0], model.config().latents, guides);
   const haar::Strands guide_strands = haar::decode_latent_map(*model.vae(), guides, map);
   CHECK(guide_strands.num_strands() == static_cast<std::size_t>(guides.num_valid()));
   const haar::ScalpMap target = haar::load_or_build_scalp_map(t.head.scalp, 32, haar::head_fingerprint(t.head), t.dir / "cache");
@@ -178,7 +205,7 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   g.steps = 3;
   g.seed = 2;
   const haar::TextCondition c = model.encode({"long hair"});
-  const haar::LatentMap input = haar::guide_latent_map(haar::sample_latents(*model.net(), c, {0}, g)[0], model.config().latent_scale, guides);
+  const haar::LatentMap input = haar::guide_latent_map(haar::sample_latents(*model.net(), c, {0}, g)[0], model.config().latents, guides);
 
   haar::EditOptions o;
   o.steps1 = 6;

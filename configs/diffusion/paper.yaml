@@ -41,7 +41,9 @@ model:
     min_snr_gamma: 5.0
   latents:
     guide_resolution: 32
+    normalise: scale                  # scale (the reference: one global factor) | whiten (ZCA, per direction); docs/config.md
     scale: 0.0                        # 0 = measured: σ_data / std of the training latents
+    whiten_floor: 1.0e-4              # whiten: eigenvalue floor relative to the largest
 train:
   steps: 200000
   grad_accumulation: 1

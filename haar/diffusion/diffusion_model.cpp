@@ -71,7 +71,10 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
   {
     ConfigReader l = c.section("latents");
     m.guide_resolution = l.get_in_range("guide_resolution", m.guide_resolution, 4, 256);
+    m.normalization = l.get_choice("normalise", "scale", {"scale", "whiten"}) == "whiten" ? LatentNormalization::Whiten
+                                                                                          : LatentNormalization::Scale;
     m.latent_scale = l.get_in_range("scale", 0.0, 0.0, 1e6);
+    m.whiten_floor = l.get_in_range("whiten_floor", m.whiten_floor, 0.0, 1.0);
     l.finish();
   }
   if (m.unet.in_channels != m.unet.out_channels) c.fail("unet", "in_channels and out_channels must both be the VAE's latent size");
@@ -111,7 +114,9 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   d["min_snr_gamma"] = m.denoiser.min_snr_gamma;
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
+  l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
   l["scale"] = m.latent_scale;
+  l["whiten_floor"] = m.whiten_floor;
   YAML::Emitter out;
   out << root;
   return out.c_str();
@@ -148,7 +153,14 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   ConfigReader root = ConfigReader::from_file(yaml);
   config_ = read_diffusion_model_config(root.section("model", true));
   root.finish();
-  if (config_.latent_scale <= 0) throw IoError(yaml.string() + ": model.latents.scale must be positive");
+  if (config_.normalization == LatentNormalization::Whiten) {
+    const fs::path file = dir / "latents.safetensors";
+    if (!fs::exists(file)) throw IoError(file.string() + ": missing (model.latents.normalise is whiten); re-export the model with train_diffusion");
+    config_.latents = LatentNormalizer::load(file, config_.unet.in_channels);
+  } else {
+    if (config_.latent_scale <= 0) throw IoError(yaml.string() + ": model.latents.scale must be positive");
+    config_.latents = LatentNormalizer::scale(config_.unet.in_channels, config_.latent_scale);
+  }
   std::int64_t vocab_size = 0;
   if (config_.text != TextSource::Precomputed) {
     tokenizer_ = std::make_unique<WordPieceTokenizer>(dir / "vocab.txt");
@@ -193,6 +205,7 @@ void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, Ha
                           const fs::path& vocab_file) {
   fs::create_directories(dir);
   write_safetensors(dir / "diffusion.safetensors", named_state(ema), {{"haar.kind", "diffusion"}});
+  if (c.normalization == LatentNormalization::Whiten) c.latents.save(dir / "latents.safetensors");
   const auto copy_in = [&](const fs::path& from, const std::string& name) {
     const fs::path to = dir / name;
     if (fs::exists(to) && fs::equivalent(from, to)) return;

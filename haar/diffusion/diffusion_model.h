@@ -3,6 +3,7 @@
 // source, the latent normalisation and the strand VAE whose latent space it works in. A model directory
 // (what train_diffusion writes and haar_sample/haar_edit/haar_eval read) holds
 //   model.yaml              the `model:` section it was trained with, plus latents.scale
+//   latents.safetensors     the raw ↔ normalised latent map (latent_normalizer.h)
 //   diffusion.safetensors   EMA weights of the U-Net ("unet.…") and of the text transformer ("text.…")
 //   vae.safetensors         the strand VAE
 //   vocab.txt               WordPiece vocabulary (transformer and torchscript text sources)
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "haar/diffusion/denoiser.h"
+#include "haar/diffusion/latent_normalizer.h"
 #include "haar/models/strand_vae.h"
 #include "haar/models/unet.h"
 #include "haar/text/text_condition.h"
@@ -40,7 +42,10 @@ struct DiffusionModelConfig {
   int max_tokens = 64;                 // tokenizer truncation (torchscript)
   DenoiserOptions denoiser;
   int guide_resolution = 32;  // P: the latent map is P×P guide texels
-  double latent_scale = 1.0;  // latents·scale have standard deviation σ_data (measured at training)
+  LatentNormalization normalization = LatentNormalization::Scale;
+  double latent_scale = 0.0;   // scale mode: latents·scale have standard deviation σ_data; 0 = measure
+  double whiten_floor = 1e-4;  // whiten mode: eigenvalue floor, relative to the largest
+  LatentNormalizer latents;    // the map itself (measured at training, stored in latents.safetensors)
 };
 
 // Reads (and finishes) a `model:` section (unet, text, denoiser, latents).

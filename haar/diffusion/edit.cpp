@@ -69,8 +69,8 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   if (input.mask.sizes() != torch::IntArrayRef{P, P} || !input.mask.any().item<bool>())
     throw ShapeError("haar_edit: the input mask must be [" + std::to_string(P) + ", " + std::to_string(P) + "] with some texel set");
   const torch::Device device = model.device();
-  const torch::Tensor x0 = (input.latents.to(device, torch::kFloat) * mc.latent_scale).unsqueeze(0);
   const torch::Tensor mask = input.mask.to(device).view({1, 1, P, P});
+  const torch::Tensor x0 = mc.latents.normalise(input.latents.to(device).unsqueeze(0), mask);
   const TextCondition target = model.encode({prompt});
 
   HaarDiffusion net = copy_network(*model.net(), device);

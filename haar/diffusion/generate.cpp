@@ -63,14 +63,14 @@ std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance)
 
 ScalpMap guide_scalp(const Head& head, int P) { return load_or_build_scalp_map(head.scalp, P, head_fingerprint(head)); }
 
-LatentMap guide_latent_map(const torch::Tensor& normalised, double latent_scale, const ScalpMap& guides) {
+LatentMap guide_latent_map(const torch::Tensor& normalised, const LatentNormalizer& latents, const ScalpMap& guides) {
   if (normalised.dim() != 3 || normalised.size(1) != guides.T || normalised.size(2) != guides.T)
     throw ShapeError("guide latents must be [C, " + std::to_string(guides.T) + ", " + std::to_string(guides.T) + "], got " +
                      c10::str(normalised.sizes()));
   const std::vector<std::int32_t> valid = guides.valid_texels();
   const torch::Tensor index = torch::tensor(std::vector<std::int64_t>(valid.begin(), valid.end()), torch::kLong);
   const torch::Tensor mask = torch::zeros({guides.T * guides.T}, torch::kBool).index_fill_(0, index, true).view({guides.T, guides.T});
-  return {(normalised.to(torch::kCPU, torch::kFloat) / latent_scale) * mask.to(torch::kFloat), mask};
+  return {latents.denormalise(normalised.to(torch::kCPU, torch::kFloat), mask), mask};
 }
 
 }  // namespace haar

@@ -39,7 +39,8 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
 ScalpMap guide_scalp(const Head& head, int P);
 
 // Latents [C, P, P] of the model's normalised space → a LatentMap of raw VAE latents on the guide grid.
-LatentMap guide_latent_map(const torch::Tensor& normalised, double latent_scale, const ScalpMap& guides);
+struct LatentNormalizer;
+LatentMap guide_latent_map(const torch::Tensor& normalised, const LatentNormalizer& latents, const ScalpMap& guides);
 
 // Pushes points that decoding left inside (or nearer than `clearance` to) the head out along the SDF
 // gradient, as the synthesiser's last operator does for its own data. Returns how many points moved.

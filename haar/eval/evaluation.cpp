@@ -150,7 +150,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   RenderOptions ro;
   ro.width = ro.height = 256;
   for (std::int64_t i = 0; i < N; ++i) {
-    const LatentMap map = guide_latent_map(z[i], model.config().latent_scale, guides);
+    const LatentMap map = guide_latent_map(z[i], model.config().latents, guides);
     gen.latents.push_back(texel_latents(map));
     const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
     gen.strands.push_back(flat_strands(guide_strands));
@@ -190,7 +190,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   if (!rows.empty()) {
     const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      const LatentMap map = guide_latent_map(zf[static_cast<std::int64_t>(i)], model.config().latent_scale, guides);
+      const LatentMap map = guide_latent_map(zf[static_cast<std::int64_t>(i)], model.config().latents, guides);
       const HairAttributes got = measure_attributes(dense_of(map, 1000000 + i, nullptr), head, landmarks);
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
       per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});

@@ -121,10 +121,10 @@ SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split spl
   return s;
 }
 
-// Standard deviation of the in-scalp latents (over at most 256 hairstyles).
-double latent_std(const torch::Tensor& maps, const torch::Tensor& mask) {
-  const torch::Tensor m = maps.slice(0, 0, 256).to(torch::kFloat);
-  return m.permute({0, 2, 3, 1}).index({torch::indexing::Slice(), mask}).std().item<double>();
+// In-scalp latents [M, C] of at most 128 hairstyles: what the latent normalisation is measured on.
+torch::Tensor in_scalp_latents(const torch::Tensor& maps, const torch::Tensor& mask) {
+  const torch::Tensor m = maps.slice(0, 0, 128).to(torch::kFloat);
+  return m.permute({0, 2, 3, 1}).index({torch::indexing::Slice(), mask}).reshape({-1, m.size(1)});
 }
 
 Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, const ConditionSource& prompts, StrandVAEImpl& vae,
@@ -143,7 +143,7 @@ Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, co
   RenderOptions ro;
   ro.width = ro.height = 320;
   for (std::int64_t i = 0; i < z.size(0); ++i) {
-    const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.latent_scale, guides), device);
+    const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.latents, guides), device);
     cells.push_back(render_hair(s, &head.mesh, ro));
   }
   std::vector<std::string> labels = c.preview.prompts;
@@ -227,9 +227,16 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     if (!fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
   }
   std::int64_t vocab_size = c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(vocab).size();
-  if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / latent_std(train.maps, mask);
-  spdlog::info("hairstyles: {} for training, {} held out; latents T={} → guides {}×{}, scale {:.4f}", train.maps.size(0),
-               val.maps.defined() ? val.maps.size(0) : 0, T, P, P, c.model.latent_scale);
+  {
+    const torch::Tensor texels = in_scalp_latents(train.maps, mask);
+    if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / texels.std().item<double>();
+    c.model.latents = c.model.normalization == LatentNormalization::Whiten
+                          ? LatentNormalizer::whiten(texels, c.model.denoiser.sigma_data, c.model.whiten_floor)
+                          : LatentNormalizer::scale(store.channels(), c.model.latent_scale);
+  }
+  spdlog::info("hairstyles: {} for training, {} held out; latents T={} → guides {}×{}, scale {:.4f}{}", train.maps.size(0),
+               val.maps.defined() ? val.maps.size(0) : 0, T, P, P, c.model.latent_scale,
+               c.model.normalization == LatentNormalization::Whiten ? ", whitened" : "");
 
   const ConditionSource conditions(c.model, train.captions, vocab, device);
   Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(HaarDiffusion(c.model, vocab_size).ptr()); }, c.train,
@@ -240,7 +247,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   auto* ema = dynamic_cast<HaarDiffusionImpl*>(&trainer.ema());
   const torch::Tensor first = torch::tensor(train.captions.first), count = torch::tensor(train.captions.count);
   const std::int64_t N = train.maps.size(0), B = c.data.batch_size, k2 = (T / P) * (T / P);
-  const double sd = c.model.denoiser.sigma_data, scale = c.model.latent_scale;
+  const double sd = c.model.denoiser.sigma_data;
 
   const auto batch_loss = [&](HaarDiffusionImpl& net, const torch::Tensor& maps, const TextCondition& cond) {
     const auto [x0, m] = jitter_maps(maps, mask, torch::randint(k2, {maps.size(0), P, P}, torch::kLong), P);
@@ -248,7 +255,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     // Stratified u: one draw per 1/b-wide stratum, in random order (lower variance than i.i.d.).
     const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
     const torch::Tensor sigma = training_sigmas(u, c.data, sd).to(device);
-    const torch::Tensor x = x0.to(device, torch::kFloat) * scale;  // jittered on the CPU: only [B, C, P, P] moves
+    const torch::Tensor x = c.model.latents.normalise(x0.to(device), m.to(device));  // jittered on the CPU: only [B, C, P, P] moves
     return net.loss(x, torch::randn_like(x), sigma, cond, m.to(device));
   };
 

@@ -1,0 +1,151 @@
+// How a diffusion model's samples sit in its latent space, and how sensitive the VAE decoder is there:
+//  1. the principal spectrum of the training latents in the model's normalised space;
+//  2. decoded curvature of real guide maps with noise added isotropically, only in the top-16 principal
+//     directions and only in the rest (equal energy): which directions the decoder turns into kinks;
+//  3. the variance of model samples per principal direction, relative to the data's (1 = on the data's
+//     spread; ≫ 1 = off-manifold energy that decodes into kinks);
+//  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread.
+// This is the measurement behind `model.latents.normalise: whiten` (docs/config.md).
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+#include "haar/core/app.h"
+#include "haar/core/runtime.h"
+#include "haar/data/dataset.h"
+#include "haar/data/latent_store.h"
+#include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/generate.h"
+#include "haar/eval/attributes.h"
+#include "haar/geometry/head_config.h"
+#include "haar/models/latent_map.h"
+
+using namespace haar;
+using torch::indexing::Slice;
+
+namespace {
+
+constexpr int kTop = 16;
+
+struct Spectrum {
+  torch::Tensor mean, values, vectors;  // [C], [C] descending, [C, C] columns
+};
+
+Spectrum principal(const torch::Tensor& v) {
+  Spectrum s;
+  s.mean = v.mean(0);
+  const torch::Tensor c = v - s.mean;
+  auto [l, e] = torch::linalg_eigh(c.t().mm(c) / static_cast<double>(v.size(0)));
+  s.values = l.flip(0);
+  s.vectors = e.flip(1);
+  return s;
+}
+
+// Noise [C, P, P] of RMS `rms` per channel, confined to principal directions [from, to).
+torch::Tensor subspace_noise(const Spectrum& s, int from, int to, int P, double rms) {
+  const std::int64_t C = s.values.size(0);
+  const torch::Tensor basis = s.vectors.slice(1, from, to);
+  const double gain = std::sqrt(static_cast<double>(C) / static_cast<double>(to - from));
+  return (torch::randn({P * P, to - from}).mm(basis.t()) * (gain * rms)).t().reshape({C, P, P});
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_latent_space: decoder sensitivity and sample spread per principal direction of a model's latent space"};
+  CommonOptions common;
+  add_common_options(app, common);
+  std::string model_dir = "data/models/default", data = "out/data/synth_train.h5";
+  int hairstyles = 200, samples = 4, steps = 25;
+  app.add_option("--model", model_dir, "Model directory")->capture_default_str();
+  app.add_option("--data", data, "Dataset whose latent store (haar_data encode) gives the reference latents")->capture_default_str();
+  app.add_option("--hairstyles", hairstyles, "Reference hairstyles read from the store")->capture_default_str();
+  app.add_option("--samples", samples, "Model samples (one per preview prompt, cycled)")->capture_default_str();
+  app.add_option("--steps", steps, "Sampling steps")->capture_default_str();
+  return run_app(app, argc, argv, [&] {
+    apply_common_options(common);
+    const torch::Device device(device_name(select_device(common.device)));
+    DiffusionModel model(model_dir, device);
+    const Dataset ds(data);
+    const LatentStore store(latent_store_path(data));
+    const Head head = load_configured_head(HeadConfig{});
+    const HeadLandmarks landmarks = head_landmarks(head);
+    const int P = model.config().guide_resolution, k = store.T() / P;
+    const ScalpMap guides = guide_scalp(head, P);
+    const LatentNormalizer& norm = model.config().latents;
+    const torch::Tensor mask = store.map(0).mask.slice(0, 0, store.T(), k).slice(1, 0, store.T(), k);
+
+    std::vector<torch::Tensor> maps;
+    std::vector<std::string> captions;
+    for (std::size_t i = 0; i < ds.size() && static_cast<int>(maps.size()) < hairstyles; ++i) {
+      if (ds.record(i).captions.empty()) continue;
+      maps.push_back(norm.normalise(store.map(i).latents.slice(1, 0, store.T(), k).slice(2, 0, store.T(), k), mask));
+      captions.push_back(ds.record(i).captions.front());
+    }
+    const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell)
+    const std::int64_t C = X.size(1);
+    const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
+    const Spectrum s = principal(texels(X));
+    const torch::Tensor var = s.values / s.values.sum();
+    std::printf("model %s, %lld reference hairstyles, %lld guide texels each\n", model_dir.c_str(), static_cast<long long>(X.size(0)),
+                static_cast<long long>(mask.sum().item<std::int64_t>()));
+    std::printf("principal variance share:");
+    for (int i : {0, 1, 2, 3, 7, 15, 31, 47, 63})
+      if (i < C) std::printf(" [%d] %.2e", i, var[i].item<double>());
+    std::printf("\n\n");
+
+    const auto measure = [&](const torch::Tensor& z) {
+      Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
+      return measure_hair(st, head, landmarks);
+    };
+    std::printf("decoded curvature (1/m) of reference maps with added noise (RMS per channel, normalised units)\n");
+    std::printf("%-10s %8s %8s %8s %8s\n", "hairstyle", "noise", "iso", "top16", "rest");
+    torch::manual_seed(common.seed);
+    for (int r = 0; r < std::min<int>(3, static_cast<int>(X.size(0))); ++r) {
+      for (double rms : {0.0, 0.05, 0.1, 0.2}) {
+        const float iso = measure(X[r] + rms * torch::randn_like(X[r])).curvature;
+        const float top = measure(X[r] + subspace_noise(s, 0, kTop, P, rms)).curvature;
+        const float rest = measure(X[r] + subspace_noise(s, kTop, static_cast<int>(C), P, rms)).curvature;
+        std::printf("%-10d %8.2f %8.1f %8.1f %8.1f\n", r, rms, iso, top, rest);
+      }
+    }
+
+    torch::NoGradGuard no_grad;
+    const std::vector<std::string> prompts = {"short straight hair", "long straight hair", "long curly hair", "medium wavy hair with bangs"};
+    std::vector<std::string> ps;
+    std::vector<std::uint64_t> ids;
+    for (int i = 0; i < samples; ++i) {
+      ps.push_back(prompts[static_cast<std::size_t>(i) % prompts.size()]);
+      ids.push_back(static_cast<std::uint64_t>(i));
+    }
+    GenerateOptions g;
+    g.steps = steps;
+    g.seed = common.seed;
+    const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, g).cpu();
+    const torch::Tensor pd = (texels(X) - s.mean).mm(s.vectors).pow(2).mean(0);
+    const torch::Tensor pz = (texels(z) - s.mean).mm(s.vectors).pow(2).mean(0);
+    std::printf("\nsample / data variance per principal direction (%d samples, %d steps):", samples, steps);
+    for (int i : {0, 1, 3, 7, 15, 31, 47, 63})
+      if (i < C) std::printf(" [%d] %.2f", i, (pz[i] / pd[i]).item<double>());
+    std::printf("\n");
+    for (int i = 0; i < samples; ++i) {
+      const AttributeMeasurement a = measure(z[i]);
+      std::printf("  %-30s curvature %5.1f  length %-9s texture %-8s bangs %s\n", ps[static_cast<std::size_t>(i)].c_str(), a.curvature,
+                  to_string(a.attributes.length).c_str(), to_string(a.attributes.texture).c_str(), to_string(a.attributes.bangs).c_str());
+    }
+
+    std::printf("\ndenoiser error RMS per direction group (16 reference maps, their first caption)\n");
+    std::printf("%8s %10s %10s %10s %10s\n", "sigma", "err top16", "err rest", "std top16", "std rest");
+    const std::int64_t n = std::min<std::int64_t>(16, X.size(0));
+    const torch::Tensor x0 = X.slice(0, 0, n).to(device);
+    const TextCondition cond = model.encode(std::vector<std::string>(captions.begin(), captions.begin() + n));
+    for (double sigma : {0.02, 0.1, 0.5, 2.0}) {
+      const torch::Tensor d = model.net()->denoise(x0 + sigma * torch::randn_like(x0), torch::full({n}, sigma, x0.options()), cond);
+      const torch::Tensor e = texels((d - x0).cpu()).mm(s.vectors).pow(2).mean(0);
+      std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
+                  e.slice(0, kTop).mean().sqrt().item<double>(), pd.slice(0, 0, kTop).mean().sqrt().item<double>(),
+                  pd.slice(0, kTop).mean().sqrt().item<double>());
+    }
+    return 0;
+  });
+}
