@@ -134,23 +134,19 @@ int main(int argc, char** argv) {
     cells.push_back(render_hair(decode_latent_map(*model.vae(), guides, in, device), &head.mesh, ro));
     labels.push_back("input");
     for (std::size_t i = 0; i < r.latents.size(); ++i) {
-      const LatentMap map = guide_latent_map(r.latents[i], model.config().latents, guides);
-      Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       UpsampleOptions uo;
       uo.seed = common.seed;
-      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, strands, 8192, &guide_strands) : guide_strands;
-      push_out_of_head(guide_strands, sdf);
-      push_out_of_head(dense, sdf);
+      const DecodedHairstyle h = decode_hairstyle(model, r.latents[i], guides, target, uo, strands, &sdf);
       char name[32];
       std::snprintf(name, sizeof name, "alpha_%.2f", o.alphas[i]);
-      write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,
+      write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
                             {{"prompt", prompt}, {"alpha", std::to_string(o.alphas[i])}});
-      const HairAttributes a = measure_attributes(guide_strands, head, landmarks);
+      const HairAttributes a = measure_attributes(h.guides, head, landmarks);
       report["states"].push_back({{"alpha", o.alphas[i]},
                                   {"latent_rms_to_input", masked_rms(r.latents[i], x_in)},
                                   {"latent_rms_to_previous", i ? masked_rms(r.latents[i], r.latents[i - 1]) : 0.0},
                                   {"length", to_string(a.length)}, {"texture", to_string(a.texture)}, {"bangs", to_string(a.bangs)}});
-      cells.push_back(render_hair(guide_strands, &head.mesh, ro));
+      cells.push_back(render_hair(h.guides, &head.mesh, ro));
       labels.push_back("alpha " + std::string(name + 6));
     }
     SheetOptions so;

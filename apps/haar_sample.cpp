@@ -136,26 +136,19 @@ int main(int argc, char** argv) {
 
     std::vector<Image> cells;
     for (std::int64_t i = 0; i < z.size(0); ++i) {
-      const LatentMap map = guide_latent_map(z[i], model.config().latents, guides);
-      Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       uo.seed = derive_seed(common.seed, "upsample", noise_ids[static_cast<std::size_t>(i)]);
-      Strands dense = target.T ? upsample_hairstyle(*model.vae(), map, guides, target, uo, device, resolution ? 0 : strands, 8192, &guide_strands)
-                               : guide_strands;
-      if (sdf) {
-        push_out_of_head(guide_strands, *sdf);
-        push_out_of_head(dense, *sdf);
-      }
+      const DecodedHairstyle h = decode_hairstyle(model, z[i], guides, target, uo, resolution ? 0 : strands, sdf.get());
       char name[32];
       std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));
-      const auto files = write_hairstyle_files(fs::path(out) / name, dense, guide_strands, map, head, fmts,
+      const auto files = write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
                                                {{"prompt", labels[static_cast<std::size_t>(i)]}, {"seed", std::to_string(common.seed)}});
       if (!sheet.empty()) {
         RenderOptions ro;
         ro.width = ro.height = 384;
         ro.view = View::ThreeQuarter;
-        cells.push_back(render_hair(dense, &head.mesh, ro));
+        cells.push_back(render_hair(h.dense, &head.mesh, ro));
       }
-      spdlog::info("{}: \"{}\" — {} strands → {}", name, labels[static_cast<std::size_t>(i)], dense.num_strands(), files.front().string());
+      spdlog::info("{}: \"{}\" — {} strands → {}", name, labels[static_cast<std::size_t>(i)], h.dense.num_strands(), files.front().string());
     }
     if (!sheet.empty()) {
       SheetOptions so;

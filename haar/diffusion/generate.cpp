@@ -8,6 +8,7 @@
 #include "haar/geometry/mesh_query.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edm.h"
+#include "haar/diffusion/upsample.h"
 
 namespace haar {
 
@@ -67,10 +68,22 @@ LatentMap guide_latent_map(const torch::Tensor& normalised, const LatentNormaliz
   if (normalised.dim() != 3 || normalised.size(1) != guides.T || normalised.size(2) != guides.T)
     throw ShapeError("guide latents must be [C, " + std::to_string(guides.T) + ", " + std::to_string(guides.T) + "], got " +
                      c10::str(normalised.sizes()));
-  const std::vector<std::int32_t> valid = guides.valid_texels();
-  const torch::Tensor index = torch::tensor(std::vector<std::int64_t>(valid.begin(), valid.end()), torch::kLong);
-  const torch::Tensor mask = torch::zeros({guides.T * guides.T}, torch::kBool).index_fill_(0, index, true).view({guides.T, guides.T});
+  const torch::Tensor mask = scalp_mask(guides);
   return {latents.denormalise(normalised.to(torch::kCPU, torch::kFloat), mask), mask};
+}
+
+DecodedHairstyle decode_hairstyle(DiffusionModel& model, const torch::Tensor& normalised, const ScalpMap& guides, const ScalpMap& target,
+                                  const UpsampleOptions& options, std::int64_t max_strands, const HeadSdf* sdf) {
+  DecodedHairstyle h;
+  h.map = guide_latent_map(normalised, model.config().latents, guides);
+  h.guides = decode_latent_map(*model.vae(), guides, h.map, model.device());
+  h.dense = target.T ? upsample_hairstyle(*model.vae(), h.map, guides, target, options, model.device(), max_strands, 8192, &h.guides)
+                     : h.guides;
+  if (sdf) {
+    push_out_of_head(h.guides, *sdf);
+    push_out_of_head(h.dense, *sdf);
+  }
+  return h;
 }
 
 }  // namespace haar

@@ -42,9 +42,20 @@ ScalpMap guide_scalp(const Head& head, int P);
 struct LatentNormalizer;
 LatentMap guide_latent_map(const torch::Tensor& normalised, const LatentNormalizer& latents, const ScalpMap& guides);
 
+// A sample made whole: its raw guide map, the decoded guide strands and the dense hairstyle upsampled
+// onto `target` (the guides themselves when target.T == 0; max_strands as in upsample_hairstyle). With
+// an SDF, both strand sets are pushed out of the head (push_out_of_head).
+class HeadSdf;
+struct UpsampleOptions;
+struct DecodedHairstyle {
+  LatentMap map;
+  Strands guides, dense;
+};
+DecodedHairstyle decode_hairstyle(DiffusionModel& model, const torch::Tensor& normalised, const ScalpMap& guides, const ScalpMap& target,
+                                  const UpsampleOptions& options, std::int64_t max_strands, const HeadSdf* sdf);
+
 // Pushes points that decoding left inside (or nearer than `clearance` to) the head out along the SDF
 // gradient, as the synthesiser's last operator does for its own data. Returns how many points moved.
-class HeadSdf;
 std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance = 8e-4f);
 
 }  // namespace haar

@@ -123,12 +123,6 @@ torch::Tensor long_tensor(const std::vector<std::int32_t>& v) {
       .to(torch::kLong);  // copies
 }
 
-torch::Tensor valid_mask_of(const ScalpMap& scalp) {
-  std::vector<std::uint8_t> m(scalp.face.size());
-  for (std::size_t i = 0; i < m.size(); ++i) m[i] = scalp.face[i] >= 0;
-  return torch::from_blob(m.data(), {scalp.T, scalp.T}, torch::kUInt8).to(torch::kBool);  // .to copies
-}
-
 // Uniform integer in [0, bound) from a 64-bit engine, unbiased (rejection of the short last interval),
 // so the draw does not depend on the standard library's distribution implementation.
 std::uint64_t uniform_below(Rng& rng, std::uint64_t bound) {
@@ -244,7 +238,7 @@ LatentMap upsample_latent_map(const LatentMap& guide, const torch::Tensor& simil
   if (valid_cells.numel() == 0) throw ShapeError("upsample_latent_map: the guide mask has no valid cell");
 
   LatentMap out;
-  out.mask = valid_mask_of(target).to(dev);
+  out.mask = scalp_mask(target).to(dev);
   const std::vector<std::int32_t> texels = target.valid_texels();
   const auto N = static_cast<std::int64_t>(texels.size());
   if (N == 0) {
@@ -303,7 +297,7 @@ Strands upsample_hairstyle(StrandVAEImpl& vae, const LatentMap& guide, const Sca
   torch::Tensor similarity;
   if (options.mode == UpsampleMode::Mixed) {
     torch::NoGradGuard no_grad;
-    const torch::Tensor decodable = guide.mask.to(torch::kCPU, torch::kBool) & valid_mask_of(guide_scalp);
+    const torch::Tensor decodable = guide.mask.to(torch::kCPU, torch::kBool) & scalp_mask(guide_scalp);
     if (decodable.any().item<bool>()) {
       const auto count = decodable.sum().item<std::int64_t>();
       if (decoded_guides && static_cast<std::int64_t>(decoded_guides->num_strands()) != count)

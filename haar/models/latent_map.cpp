@@ -30,12 +30,16 @@ LatentMap encode_hair_map(StrandVAEImpl& vae, const ScalpMap& scalp, const Stran
   const torch::Tensor mu = chunked(x, batch, [&](const torch::Tensor& b) { return vae.encode(b.to(device)).first.cpu(); });
   const std::int64_t T = scalp.T, C = vae.options().latent;
   LatentMap out;
-  out.mask = torch::zeros({T * T}, torch::kBool);
   const torch::Tensor idx = torch::tensor(std::vector<std::int64_t>(texels.begin(), texels.end()), torch::kLong);
-  out.mask.index_fill_(0, idx, true);
   out.latents = torch::zeros({T * T, C}).index_copy_(0, idx, mu).t().reshape({C, T, T}).contiguous();
-  out.mask = out.mask.view({T, T});
+  out.mask = scalp_mask(scalp);
   return out;
+}
+
+torch::Tensor scalp_mask(const ScalpMap& scalp) {
+  std::vector<std::uint8_t> m(scalp.face.size());
+  for (std::size_t i = 0; i < m.size(); ++i) m[i] = scalp.face[i] >= 0;
+  return torch::from_blob(m.data(), {scalp.T, scalp.T}, torch::kUInt8).to(torch::kBool);  // .to copies
 }
 
 Strands decode_latent_map(StrandVAEImpl& vae, const ScalpMap& scalp, const LatentMap& map, torch::Device device,

@@ -17,6 +17,9 @@ struct LatentMap {
   int T() const { return static_cast<int>(mask.size(0)); }
 };
 
+// [T, T] bool, true on the scalp's valid texels.
+torch::Tensor scalp_mask(const ScalpMap& scalp);
+
 // μ of the strand at each valid texel of `strands`' hair map on `scalp`.
 LatentMap encode_hair_map(StrandVAEImpl& vae, const ScalpMap& scalp, const Strands& strands,
                           torch::Device device = torch::kCPU, std::int64_t batch = 8192);
