@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", o.sampling.steps, "Sampling steps")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--cfg", o.sampling.cfg_scale, "Guidance scale")->capture_default_str();
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
+  std::string precision = "fp32";
+  add_precision_option(app, precision);
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
@@ -41,6 +43,7 @@ int main(int argc, char** argv) {
     dataset.set_synth_source(make_synth_source(data));
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
+    model.set_precision(precision_from_string(precision));
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());
     return 0;

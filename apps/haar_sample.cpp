@@ -56,6 +56,8 @@ int main(int argc, char** argv) {
   app.add_option("--cfg", cfg, "Classifier-free guidance scale (1 = conditional, 0 = unconditional)")->capture_default_str();
   app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
+  std::string precision = "fp32";
+  add_precision_option(app, precision);
   auto* strands_opt = app.add_option("--strands", strands, "Dense strands per hairstyle (0 = guides only), up to 262144")
       ->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--resolution", resolution, "Dense scalp resolution R instead of --strands (all R×R on-scalp texels)")
@@ -82,6 +84,7 @@ int main(int argc, char** argv) {
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
+    model.set_precision(precision_from_string(precision));
     const Head head = load_configured_head(HeadConfig{});
     const int P = model.config().guide_resolution;
     const ScalpMap guides = guide_scalp(head, P);

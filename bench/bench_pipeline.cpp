@@ -22,27 +22,14 @@
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/head_config.h"
 #include "haar/render/strand_renderer.h"
+#include "haar/text/tokenizer.h"
+#include "bench_util.h"
 
 namespace fs = std::filesystem;
 using namespace haar;
+using namespace haar::bench;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-// Median seconds of `runs` calls after one warm-up.
-double median_time(int runs, const std::function<void()>& f) {
-  f();
-  std::vector<double> t;
-  for (int i = 0; i < runs; ++i) {
-    const auto t0 = Clock::now();
-    f();
-    t.push_back(since(t0));
-  }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
-}
 
 UNetOptions unet_from(const fs::path& config) {
   ConfigReader root = ConfigReader::from_file(config);
@@ -84,19 +71,26 @@ int main(int argc, char** argv) {
                     {"torch", torch_version()}, {"kernel", std::string(u.release)}};
     std::vector<std::pair<std::string, double>> rows;  // (what, seconds)
 
-    // U-Net forward, batch 2 (one CFG pair), 32×32 guides.
+    // U-Net forward, batch 2 (one CFG pair), 32×32 guides, in fp32 and bf16 (with the relative error of bf16).
     for (const char* preset : {"cpu", "paper"}) {
       if (std::string(preset) == "paper" && !paper) continue;
       torch::manual_seed(0);
       UNet unet(unet_from(config_dir() / "diffusion" / (std::string(preset) + ".yaml")));
+      randomise_zero_parameters(*unet);
       unet->to(device);
       unet->eval();
       torch::InferenceMode guard;
       const auto& o = unet->options();
       const torch::Tensor x = torch::randn({2, o.in_channels, 32, 32}, device), s = torch::full({2}, 1.0, device);
       const torch::Tensor ctx = torch::randn({2, 8, o.context_dim}, device);
-      const double t = median_time(runs, [&] { unet->forward(x, s, ctx); });
-      rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2", t});
+      const double t32 = median_time(runs, [&] { unet->forward(x, s, ctx); });
+      const torch::Tensor y32 = unet->forward(x, s, ctx);
+      unet->set_precision(Precision::BF16);
+      const double t16 = median_time(runs, [&] { unet->forward(x, s, ctx); });
+      const double rel = (unet->forward(x, s, ctx) - y32).norm().item<double>() / y32.norm().item<double>();
+      j["unet"][preset] = {{"fp32_s", t32}, {"bf16_s", t16}, {"bf16_relative_error", rel}};
+      rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2, fp32", t32});
+      rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2, bf16 (relative error " + fmt::format("{:.1e}", rel) + ")", t16});
     }
 
     // haar_sample end to end, split by stage.
@@ -136,6 +130,43 @@ int main(int argc, char** argv) {
       rows.push_back({"  · guide decoding", t_guides});
       rows.push_back({"  · upsampling + dense decoding", t_dense});
       rows.push_back({"  · writing .data + PNG (3 views)", t_write});
+
+      // The paper-config network (random weights: no trained one ships) in bf16, through the same
+      // sampling, upsampling and decoding; model loading is not part of this figure.
+      if (paper) {
+        ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / "paper.yaml");
+        const DiffusionModelConfig pc = read_diffusion_model_config(root.section("model", true));
+        const WordPieceTokenizer tok(model.dir() / "vocab.txt");
+        torch::manual_seed(0);
+        HaarDiffusion net(pc, tok.size());
+        randomise_zero_parameters(*net);
+        net->to(device);
+        net->eval();
+        net->unet->set_precision(Precision::BF16);
+        auto tp = Clock::now();
+        TextCondition pcond;
+        {
+          torch::NoGradGuard no_grad;
+          const TokenBatch b = tok.batch({"long wavy hair with curtain bangs"}, pc.transformer.max_length);
+          pcond = net->text->forward(b.ids.to(device), b.mask.to(device));
+        }
+        const double p_text = since(tp);
+        tp = Clock::now();
+        const torch::Tensor pz = sample_latents(*net, pcond, {0}, g);
+        const double p_denoise = since(tp);
+        tp = Clock::now();
+        const DecodedHairstyle ph = decode_hairstyle(model, pz[0], guides, target, {}, strands, nullptr);
+        const double p_decode = since(tp);
+        tp = Clock::now();
+        write_hairstyle_files("out/bench/e2e_paper", ph.dense, ph.guides, ph.map, head, {"data", "png"}, {{"prompt", "bench"}});
+        const double p_write = since(tp), p_total = p_text + p_denoise + p_decode + p_write;
+        j["haar_sample_paper_bf16"] = {{"text_s", p_text}, {"denoise_s", p_denoise}, {"upsample_decode_s", p_decode}, {"write_s", p_write},
+                                       {"total_s", p_total}, {"steps", steps}, {"strands", ph.dense.num_strands()}};
+        rows.push_back({"haar_sample, paper config in bf16 (" + std::to_string(steps) + " steps, " + std::to_string(ph.dense.num_strands()) +
+                            " strands; excl. model load)", p_total});
+        rows.push_back({"  · denoising (CFG pair per step, bf16)", p_denoise});
+        rows.push_back({"  · text + decoding + upsampling + writing", p_text + p_decode + p_write});
+      }
 
       // Components on their own.
       torch::InferenceMode guard;

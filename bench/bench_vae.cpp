@@ -9,14 +9,12 @@
 #include "haar/core/runtime.h"
 #include "haar/models/strand_loss.h"
 #include "haar/models/strand_vae.h"
+#include "bench_util.h"
 
 using namespace haar;
+using namespace haar::bench;
 
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 double decode_rate(StrandVAE& vae, std::int64_t strands, std::int64_t chunk) {
   torch::InferenceMode guard;
@@ -25,7 +23,7 @@ double decode_rate(StrandVAE& vae, std::int64_t strands, std::int64_t chunk) {
   vae->decode(z.slice(0, 0, std::min(chunk, strands)));  // warm-up
   const auto t0 = std::chrono::steady_clock::now();
   for (std::int64_t s = 0; s < strands; s += chunk) vae->decode(z.slice(0, s, std::min(strands, s + chunk)));
-  return static_cast<double>(strands) / seconds_since(t0);
+  return static_cast<double>(strands) / since(t0);
 }
 
 // Trains conv + `decoder` for `steps` AdamW steps on the same batches, then returns the mean point error
@@ -97,7 +95,7 @@ int main(int argc, char** argv) {
     step();
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < steps; ++i) step();
-    const double per_step = seconds_since(t0) / steps;
+    const double per_step = since(t0) / steps;
     std::printf("train step (conv+mlp, batch %d) %.1f ms\n", batch, 1000.0 * per_step);
     std::printf("{\"bench\":\"vae\",\"threads\":%d,\"decode_mlp_strands_per_s\":%.0f,\"decode_siren_strands_per_s\":%.0f,"
                 "\"train_step_ms\":%.2f,\"torch\":\"%s\"}\n",

@@ -3,6 +3,7 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/models/norm32.h"
 #include "haar/models/unet.h"
 #include "test_util.h"
 #include "torch_test_util.h"
@@ -100,4 +101,60 @@ TEST_CASE("a checkpoint laid out like haar_diffusion.pth loads by name into the 
   CHECK_THROWS_WITH(haar::load_reference_unet(*other, fixture), Catch::Contains("haar_unet_layout.pt [model_ema]"));
   CHECK_THROWS_WITH(haar::load_reference_unet(*unet, std::filesystem::path(HAAR_TEST_DIR) / "fixtures" / "checkpoints" / "single_entry.pt"),
                     Catch::Contains("no 'model_ema'"));
+}
+
+TEST_CASE("GroupNorm32 and LayerNorm32 equal torch's norms in fp32 and keep bf16 inputs' dtype", "[unet]") {
+  torch::manual_seed(2);
+  haar::GroupNorm32 g(4, 8, 1e-5);
+  torch::nn::GroupNorm ref(torch::nn::GroupNormOptions(4, 8).eps(1e-5));
+  {
+    torch::NoGradGuard no_grad;
+    g->weight.normal_();
+    g->bias.normal_();
+    ref->weight.copy_(g->weight);
+    ref->bias.copy_(g->bias);
+  }
+  const torch::Tensor x = torch::randn({2, 8, 5, 5});
+  CHECK(torch::allclose(g(x), ref(x), 1e-5, 1e-6));
+  CHECK(g(x.to(torch::kBFloat16)).scalar_type() == torch::kBFloat16);
+  haar::LayerNorm32 l(8);
+  torch::nn::LayerNorm lref(torch::nn::LayerNormOptions({8}));
+  const torch::Tensor t = torch::randn({3, 4, 8});
+  CHECK(torch::allclose(l(t), lref(t), 1e-5, 1e-6));
+}
+
+TEST_CASE("bf16 inference: float32 output close to fp32, norms kept in fp32, names unchanged", "[unet]") {
+  torch::manual_seed(4);
+  haar::UNet unet(tiny());
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : unet->parameters())
+      if (p.abs().max().item<float>() == 0.f) p.normal_(0.0, 0.05);  // zero-initialised outputs would hide the error
+  }
+  unet->eval();
+  torch::NoGradGuard no_grad;
+  const auto& o = unet->options();
+  const torch::Tensor x = torch::randn({2, o.in_channels, 8, 8}), s = torch::tensor({0.3f, 4.0f});
+  const torch::Tensor ctx = torch::randn({2, 3, o.context_dim});
+  const torch::Tensor mask = torch::tensor({true, true, false, true, false, false}).view({2, 3});
+  const torch::Tensor y32 = unet->forward(x, s, ctx, mask);
+  const auto names = unet->named_parameters().keys();
+  unet->set_precision(haar::Precision::BF16);
+  const torch::Tensor y16 = unet->forward(x, s, ctx, mask);
+  CHECK(y16.scalar_type() == torch::kFloat);
+  CHECK(y16.sizes() == y32.sizes());
+  const double rel = (y16 - y32).norm().item<double>() / y32.norm().item<double>();
+  INFO("relative error " << rel);
+  CHECK(rel < 3e-2);
+  CHECK(rel > 0);  // it really ran in bf16
+  CHECK(unet->named_parameters().keys() == names);
+  for (const auto& p : unet->named_parameters()) {
+    const bool norm = p.key().find("norm") != std::string::npos || p.key().find("in_layers.0") != std::string::npos ||
+                      p.key().find("out_layers.0") != std::string::npos || p.key() == "out.0.weight" || p.key() == "out.0.bias";
+    INFO(p.key());
+    CHECK(p.value().scalar_type() == (norm ? torch::kFloat : torch::kBFloat16));
+  }
+  unet->set_precision(haar::Precision::FP32);
+  CHECK(unet->forward(x, s, ctx, mask).scalar_type() == torch::kFloat);
+  CHECK_THROWS_AS(haar::precision_from_string("fp16"), haar::ConfigError);
 }

@@ -19,6 +19,12 @@ std::string first_line(const std::string& s) {
 
 }  // namespace
 
+void add_precision_option(CLI::App& app, std::string& precision) {
+  app.add_option("--precision", precision, "U-Net inference precision: fp32 | bf16 (bf16 weights and activations, norms and softmax in fp32)")
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->capture_default_str();
+}
+
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.option_defaults()->always_capture_default();
   app.add_option("--device", o.device, "Compute device: auto|cpu|cuda")->capture_default_str();

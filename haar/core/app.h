@@ -19,6 +19,9 @@ struct CommonOptions {
 };
 
 void add_common_options(CLI::App& app, CommonOptions& opts);
+// --precision fp32|bf16 of the tools that run the U-Net (unet.h Precision).
+void add_precision_option(CLI::App& app, std::string& precision);
+
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);
 

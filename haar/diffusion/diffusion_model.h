@@ -85,6 +85,9 @@ class DiffusionModel {
   StrandVAE& vae() { return vae_; }
   torch::Device device() const { return device_; }
 
+  // U-Net inference precision (unet.h); the text encoder and the VAE stay float32.
+  void set_precision(Precision p) { net_->unet->set_precision(p); }
+
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
   std::int64_t context_dim() const { return config_.unet.context_dim; }

@@ -37,7 +37,7 @@ torch::Tensor CrossAttentionImpl::forward(const torch::Tensor& x, const torch::T
 #else
   torch::Tensor scores = torch::matmul(q, k.transpose(-1, -2)) * (1.0 / std::sqrt(static_cast<double>(d)));
   if (bias.defined()) scores = scores + bias;
-  torch::Tensor o = torch::matmul(scores.softmax(-1), v);
+  torch::Tensor o = torch::matmul(torch::softmax(scores, -1, torch::kFloat).to(v.scalar_type()), v);  // softmax in fp32 (bf16 inference)
 #endif
   return to_out->forward(o.transpose(1, 2).reshape({B, N, C}));
 }

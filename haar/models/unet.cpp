@@ -1,6 +1,7 @@
 #include "haar/models/unet.h"
 
 #include "haar/models/attention.h"
+#include "haar/models/norm32.h"
 
 #include <cmath>
 
@@ -14,7 +15,7 @@ namespace {
 
 namespace nn = torch::nn;
 
-nn::GroupNorm group_norm(int channels, double eps = 1e-5) { return nn::GroupNorm(nn::GroupNormOptions(32, channels).eps(eps)); }
+GroupNorm32 group_norm(int channels, double eps = 1e-5) { return GroupNorm32(32, channels, eps); }
 
 nn::Conv2d conv(int in, int out, int k, int stride = 1) {
   return nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2));
@@ -50,9 +51,9 @@ struct BasicTransformerBlockImpl : nn::Module {
     attn1 = register_module("attn1", CrossAttention(dim, dim, heads));
     ff = register_module("ff", FeedForward(dim));
     attn2 = register_module("attn2", CrossAttention(dim, context_dim, heads));
-    norm1 = register_module("norm1", nn::LayerNorm(nn::LayerNormOptions({dim})));
-    norm2 = register_module("norm2", nn::LayerNorm(nn::LayerNormOptions({dim})));
-    norm3 = register_module("norm3", nn::LayerNorm(nn::LayerNormOptions({dim})));
+    norm1 = register_module("norm1", LayerNorm32(dim));
+    norm2 = register_module("norm2", LayerNorm32(dim));
+    norm3 = register_module("norm3", LayerNorm32(dim));
   }
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& context, const torch::Tensor& mask) {
     const torch::Tensor h = norm1(x);
@@ -62,7 +63,7 @@ struct BasicTransformerBlockImpl : nn::Module {
   }
   CrossAttention attn1{nullptr}, attn2{nullptr};
   FeedForward ff{nullptr};
-  nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
+  LayerNorm32 norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
 };
 TORCH_MODULE(BasicTransformerBlock);
 
@@ -82,7 +83,7 @@ struct SpatialTransformerImpl : nn::Module {
     for (auto& block : *transformer_blocks) h = block->as<BasicTransformerBlock>()->forward(h, context, mask);
     return x + proj_out(h.transpose(1, 2).reshape({B, C, H, W}));
   }
-  nn::GroupNorm norm{nullptr};
+  GroupNorm32 norm{nullptr};
   nn::Conv2d proj_in{nullptr}, proj_out{nullptr};
   nn::ModuleList transformer_blocks{nullptr};
 };
@@ -232,20 +233,40 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
                      ", H, W] with H and W divisible by " + std::to_string(factor));
   if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.context_dim)
     throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.context_dim) + "]");
+  // Inputs arrive in float32 and are cast to the weights' dtype (bf16 inference); the output is float32.
+  const auto dtype = time_embed->parameters().front().scalar_type();
   const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
-  const torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(x.dtype()));
+  const torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
+  const torch::Tensor ctx = context.to(dtype);
   std::vector<torch::Tensor> skips;
-  torch::Tensor h = x;
+  torch::Tensor h = channels_last_ ? x.to(dtype).contiguous(torch::MemoryFormat::ChannelsLast) : x.to(dtype);
   for (auto& block : *input_blocks) {
-    h = block->as<EmbedSequential>()->forward(h, emb, context, context_mask);
+    h = block->as<EmbedSequential>()->forward(h, emb, ctx, context_mask);
     skips.push_back(h);
   }
-  h = middle_block->forward(h, emb, context, context_mask);
+  h = middle_block->forward(h, emb, ctx, context_mask);
   for (auto& block : *output_blocks) {
-    h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, context, context_mask);
+    h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, ctx, context_mask);
     skips.pop_back();
   }
-  return out->forward(h);
+  return out->forward(h).to(torch::kFloat).contiguous();
+}
+
+void UNetImpl::set_precision(Precision p) {
+  cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat);
+  // oneDNN's bf16 (AMX) convolutions take NHWC directly: channels-last weights and activations save a
+  // layout reorder of every activation at every layer.
+  const auto format = p == Precision::BF16 ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous;
+  torch::NoGradGuard no_grad;
+  for (auto& t : parameters())
+    if (t.dim() == 4) t.set_data(t.contiguous(format));
+  channels_last_ = p == Precision::BF16;
+}
+
+Precision precision_from_string(const std::string& s) {
+  if (s == "fp32") return Precision::FP32;
+  if (s == "bf16") return Precision::BF16;
+  throw ConfigError("precision '" + s + "': use fp32 or bf16");
 }
 
 void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema) {

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <string>
 #include <vector>
 
 namespace haar {
@@ -42,6 +43,11 @@ class EmbedSequentialImpl : public torch::nn::Module {
 };
 TORCH_MODULE(EmbedSequential);
 
+// Inference precision: bf16 keeps weights and activations in bfloat16 with GroupNorm/LayerNorm and
+// softmax computed in float32 (norm32.h, attention.cpp). Training stays float32.
+enum class Precision { FP32, BF16 };
+Precision precision_from_string(const std::string& s);  // "fp32" | "bf16"; ConfigError otherwise
+
 class UNetImpl : public torch::nn::Module {
  public:
   explicit UNetImpl(const UNetOptions& options);
@@ -50,6 +56,7 @@ class UNetImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
                         const torch::Tensor& context_mask = {});
   const UNetOptions& options() const { return options_; }
+  void set_precision(Precision p);
 
   torch::nn::Sequential time_embed{nullptr};
   torch::nn::ModuleList input_blocks{nullptr}, output_blocks{nullptr};
@@ -58,6 +65,7 @@ class UNetImpl : public torch::nn::Module {
 
  private:
   UNetOptions options_;
+  bool channels_last_ = false;
 };
 TORCH_MODULE(UNet);
 

@@ -1,0 +1,58 @@
+// U-Net forward time per config, batch and precision, side by side in one run, with bf16's relative
+// error against fp32 on the same inputs (zero-initialised layers are randomised so every path carries
+// signal). `ONEDNN_VERBOSE=1` on top shows which oneDNN kernels (AMX or not) the bf16 path runs.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "haar/core/app.h"
+#include "haar/core/config.h"
+#include "haar/core/paths.h"
+#include "haar/core/runtime.h"
+#include "haar/models/unet.h"
+#include "bench_util.h"
+
+using namespace haar;
+using namespace haar::bench;
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_unet: U-Net forward time, fp32 vs bf16, per config and batch"};
+  CommonOptions common;
+  add_common_options(app, common);
+  std::vector<std::string> configs = {"cpu", "paper"};
+  std::vector<int> batches = {1, 2};
+  int runs = 3, tokens = 8;
+  app.add_option("--configs", configs, "configs/diffusion/<name>.yaml presets")->capture_default_str();
+  app.add_option("--batches", batches, "Batch sizes (2 = one CFG pair)")->capture_default_str();
+  app.add_option("--runs", runs, "Timed runs (median, after a warm-up)")->capture_default_str();
+  app.add_option("--tokens", tokens, "Context tokens")->capture_default_str();
+  return run_app(app, argc, argv, [&] {
+    apply_common_options(common);
+    const torch::Device device(device_name(select_device(common.device)));
+    std::printf("%-8s %6s %12s %12s %8s %12s\n", "config", "batch", "fp32", "bf16", "speedup", "bf16 rel err");
+    for (const auto& name : configs) {
+      ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / (name + ".yaml"));
+      torch::manual_seed(0);
+      UNet unet(read_unet_options(root.section("model", true).section("unet")));
+      randomise_zero_parameters(*unet);
+      unet->to(device);
+      unet->eval();
+      torch::InferenceMode guard;
+      const auto& o = unet->options();
+      for (int b : batches) {
+        unet->set_precision(Precision::FP32);
+        const torch::Tensor x = torch::randn({b, o.in_channels, 32, 32}, device), s = torch::full({b}, 1.0, device);
+        const torch::Tensor ctx = torch::randn({b, tokens, o.context_dim}, device);
+        const double t32 = median_time(runs, [&] { unet->forward(x, s, ctx); });
+        const torch::Tensor y32 = unet->forward(x, s, ctx);
+        unet->set_precision(Precision::BF16);
+        const double t16 = median_time(runs, [&] { unet->forward(x, s, ctx); });
+        const double rel = (unet->forward(x, s, ctx) - y32).norm().item<double>() / y32.norm().item<double>();
+        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel);
+      }
+    }
+    return 0;
+  });
+}
