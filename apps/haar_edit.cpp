@@ -127,6 +127,8 @@ int main(int argc, char** argv) {
     report["finetune"] = o.finetune && o.steps2 > 0;
     report["inversion_loss"] = {r.inversion_loss_start, r.inversion_loss_end};
     report["finetune_loss"] = {r.finetune_loss_start, r.finetune_loss_end};
+    report["seconds"] = {{"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]},
+                         {"total", r.seconds[0] + r.seconds[1] + r.seconds[2]}};
     std::vector<Image> cells;
     std::vector<std::string> labels;
     RenderOptions ro;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "haar/core/app.h"
@@ -31,7 +32,10 @@ int main(int argc, char** argv) {
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     const torch::Device device(device_name(select_device(common.device)));
-    std::printf("%-8s %6s %12s %12s %8s %12s\n", "config", "batch", "fp32", "bf16", "speedup", "bf16 rel err");
+    // Errors of the raw network output F and of the denoised D = c_skip·x + c_out·F (EDM, σ = 1, σ_d = 0.5),
+    // what a sampling step consumes.
+    const double sd = 0.5, c_skip = sd * sd / (1 + sd * sd), c_out = sd / std::sqrt(1 + sd * sd);
+    std::printf("%-8s %6s %12s %12s %8s %12s %12s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err");
     for (const auto& name : configs) {
       ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / (name + ".yaml"));
       torch::manual_seed(0);
@@ -49,8 +53,11 @@ int main(int argc, char** argv) {
         const torch::Tensor y32 = unet->forward(x, s, ctx);
         unet->set_precision(Precision::BF16);
         const double t16 = median_time(runs, [&] { unet->forward(x, s, ctx); });
-        const double rel = (unet->forward(x, s, ctx) - y32).norm().item<double>() / y32.norm().item<double>();
-        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel);
+        const torch::Tensor y16 = unet->forward(x, s, ctx);
+        const double rel = (y16 - y32).norm().item<double>() / y32.norm().item<double>();
+        const torch::Tensor d32 = c_skip * x + c_out * y32;
+        const double rel_d = (c_out * (y16 - y32)).norm().item<double>() / d32.norm().item<double>();
+        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e %12.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel, rel_d);
       }
     }
     return 0;

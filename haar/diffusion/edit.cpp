@@ -1,5 +1,7 @@
 #include "haar/diffusion/edit.h"
 
+#include <chrono>
+
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
@@ -76,6 +78,13 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   HaarDiffusion net = copy_network(*model.net(), device);
   EditResult result;
 
+  using Clock = std::chrono::steady_clock;
+  auto t0 = Clock::now();
+  const auto lap = [&](int stage) {
+    result.seconds[stage] = std::chrono::duration<double>(Clock::now() - t0).count();
+    t0 = Clock::now();
+  };
+
   // Stage 1: textual inversion against the frozen network.
   for (auto& p : net->parameters()) p.requires_grad_(false);
   net->eval();
@@ -95,6 +104,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
   }
   const TextCondition optimised{e_opt.detach(), target.mask};
+  lap(0);
 
   // Stage 2: fine-tune the copy with e_opt fixed.
   if (o.finetune && o.steps2 > 0) {
@@ -114,6 +124,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     std::tie(result.finetune_loss_start, result.finetune_loss_end) = ends(curve);
     net->eval();
   }
+  lap(1);
 
   // Stage 3: one row per α, all with the same noise stream.
   std::vector<torch::Tensor> ctx;
@@ -121,6 +132,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   const TextCondition walk{torch::cat(ctx), target.mask.repeat({static_cast<std::int64_t>(o.alphas.size()), 1})};
   const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling);
   for (std::int64_t i = 0; i < z.size(0); ++i) result.latents.push_back(z[i]);
+  lap(2);
   return result;
 }
 

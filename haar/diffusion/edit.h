@@ -38,6 +38,7 @@ struct EditResult {
   std::vector<torch::Tensor> latents;  // per α: normalised guide latents [C, P, P]
   double inversion_loss_start = 0, inversion_loss_end = 0;  // mean training loss, first / last 10 % of stage 1
   double finetune_loss_start = 0, finetune_loss_end = 0;
+  double seconds[3] = {0, 0, 0};  // wall time of inversion, fine-tuning, sampling the α walk
 };
 
 // Called as (stage 1 or 2, step, steps).
