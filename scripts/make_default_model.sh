@@ -2,7 +2,7 @@
 # The whole recipe of the shipped default model (data/models/default/), end to end and seeded:
 #   1. 2,000 procedural hairstyles, seed 1                     scripts/make_dataset.sh      ~13 min
 #   2. the cpu strand VAE and the dataset's latent maps (T=64)  scripts/train_vae_cpu.sh     ~50 min
-#   3. the cpu diffusion model, 2,500 steps                     scripts/train_diffusion_cpu.sh ~45 min
+#   3. the cpu diffusion model, 5,000 steps                     scripts/train_diffusion_cpu.sh ~100 min
 #   4. copy the model directory and evaluate it                 haar_eval → docs/eval/
 # Each step resumes or skips what is already there. Times are for a 2-core CPU.
 set -euo pipefail

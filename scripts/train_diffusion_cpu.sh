@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the cpu diffusion preset on the latent store of scripts/train_vae_cpu.sh. Resumes a killed run.
-# ~45 min on 2 cores (2,500 steps at ~0.95 steps/s). Extra flags pass through, e.g. --steps 10000 to continue.
+# ~100 min on 2 cores (5,000 steps at ~0.85 steps/s). Extra flags pass through, e.g. --steps 10000 to continue.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${HAAR_DATA:-out/data/synth_train.h5}

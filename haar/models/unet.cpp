@@ -239,7 +239,7 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   const torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
   const torch::Tensor ctx = context.to(dtype);
   std::vector<torch::Tensor> skips;
-  torch::Tensor h = channels_last_ ? x.to(dtype).contiguous(torch::MemoryFormat::ChannelsLast) : x.to(dtype);
+  torch::Tensor h = x.to(dtype);
   for (auto& block : *input_blocks) {
     h = block->as<EmbedSequential>()->forward(h, emb, ctx, context_mask);
     skips.push_back(h);
@@ -249,19 +249,10 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
     h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, ctx, context_mask);
     skips.pop_back();
   }
-  return out->forward(h).to(torch::kFloat).contiguous();
+  return out->forward(h).to(torch::kFloat);
 }
 
-void UNetImpl::set_precision(Precision p) {
-  cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat);
-  // oneDNN's bf16 (AMX) convolutions take NHWC directly: channels-last weights and activations save a
-  // layout reorder of every activation at every layer.
-  const auto format = p == Precision::BF16 ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous;
-  torch::NoGradGuard no_grad;
-  for (auto& t : parameters())
-    if (t.dim() == 4) t.set_data(t.contiguous(format));
-  channels_last_ = p == Precision::BF16;
-}
+void UNetImpl::set_precision(Precision p) { cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat); }
 
 Precision precision_from_string(const std::string& s) {
   if (s == "fp32") return Precision::FP32;

@@ -65,7 +65,6 @@ class UNetImpl : public torch::nn::Module {
 
  private:
   UNetOptions options_;
-  bool channels_last_ = false;
 };
 TORCH_MODULE(UNet);
 

@@ -26,4 +26,6 @@ model:
     min_snr_gamma: 5
   latents:
     guide_resolution: 32
-    scale: 0.25536703763437912
+    normalise: whiten
+    scale: 0.26051247549409934
+    whiten_floor: 0.0001
