@@ -140,21 +140,21 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     bar.done();
     return z;
   };
-  const auto dense_of = [&](const LatentMap& map, std::uint64_t id, const Strands* decoded_guides) {
+  // Raw decoder output: the plausibility section measures penetration before and after the push-out.
+  const auto decode = [&](const torch::Tensor& normalised, std::uint64_t id) {
     UpsampleOptions uo;
     uo.seed = derive_seed(o.sampling.seed, "eval/upsample", id);
-    return upsample_hairstyle(*model.vae(), map, guides, dense_scalp, uo, device, o.dense_strands, 8192, decoded_guides);
+    return decode_hairstyle(model, normalised, guides, dense_scalp, uo, o.dense_strands, nullptr);
   };
   const torch::Tensor z = generate(prompts, 0, "generate");
   std::vector<Image> gen_cells, ref_cells;
   RenderOptions ro;
   ro.width = ro.height = 256;
   for (std::int64_t i = 0; i < N; ++i) {
-    const LatentMap map = guide_latent_map(z[i], model.config().latents, guides);
-    gen.latents.push_back(texel_latents(map));
-    const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
-    gen.strands.push_back(flat_strands(guide_strands));
-    gen.dense.push_back(dense_of(map, static_cast<std::uint64_t>(i), &guide_strands));
+    DecodedHairstyle h = decode(z[i], static_cast<std::uint64_t>(i));
+    gen.latents.push_back(texel_latents(h.map));
+    gen.strands.push_back(flat_strands(h.guides));
+    gen.dense.push_back(std::move(h.dense));
     if (i < 8) {
       gen_cells.push_back(render_hair(gen.dense.back(), &head.mesh, ro));
       ref_cells.push_back(render_hair(ref.dense[static_cast<std::size_t>(i)], &head.mesh, ro));
@@ -190,8 +190,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   if (!rows.empty()) {
     const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      const LatentMap map = guide_latent_map(zf[static_cast<std::int64_t>(i)], model.config().latents, guides);
-      const HairAttributes got = measure_attributes(dense_of(map, 1000000 + i, nullptr), head, landmarks);
+      const HairAttributes got = measure_attributes(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
       per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
     }
