@@ -76,6 +76,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-finetune", no_finetune, "Skip stage 2 (fine-tuning)");
   app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000));
   app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)");
+  std::string sampler, start;
+  app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler_a)")->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));
+  app.add_option("--start", start,
+                 "Shared start of the α walk: noise (fresh seeded noise, Imagic) | inversion (the input inverted along the ODE; needs "
+                 "a deterministic sampler) (config default noise)")
+      ->check(CLI::IsMember({"noise", "inversion"}));
   app.add_option("--strands", strands, "Dense strands per state (0 = guides only)")->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
   return run_app(app, argc, argv, [&] {
@@ -89,6 +95,9 @@ int main(int argc, char** argv) {
     if (no_finetune) o.finetune = false;
     if (steps) o.sampling.steps = steps;
     if (!std::isnan(cfg)) o.sampling.cfg_scale = cfg;
+    if (!sampler.empty()) o.sampling.sampler.sampler = sampler_from_string(sampler);
+    if (!start.empty()) o.start_from_inversion = start == "inversion";
+    check_edit_options(o);
     o.sampling.seed = common.seed;
     const std::vector<std::string> fmts = parse_output_formats(formats);
     if (prompt.find_first_not_of(" \t") == std::string::npos) throw ConfigError("--prompt is empty; say what to change, e.g. \"short hair\"");
@@ -125,6 +134,8 @@ int main(int argc, char** argv) {
     report["prompt"] = prompt;
     report["input"] = input;
     report["finetune"] = o.finetune && o.steps2 > 0;
+    report["start"] = o.start_from_inversion ? "inversion" : "noise";
+    report["sampler"] = to_string(o.sampling.sampler.sampler);
     report["inversion_loss"] = {r.inversion_loss_start, r.inversion_loss_end};
     report["finetune_loss"] = {r.finetune_loss_start, r.finetune_loss_end};
     report["seconds"] = {{"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]},

@@ -4,11 +4,16 @@
 //     directions and only in the rest (equal energy): which directions the decoder turns into kinks;
 //  3. the variance of model samples per principal direction, relative to the data's (1 = on the data's
 //     spread; ≫ 1 = off-manifold energy that decodes into kinks);
-//  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread.
+//  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread,
+//     and with the null or another hairstyle's caption (how much the prompt informs the denoiser);
+// and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
+// themselves, and the share of per-texel variance that position, texture and length explain.
 // This is the measurement behind `model.latents.normalise: whiten` (docs/config.md).
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <map>
 
 #include "haar/core/app.h"
 #include "haar/core/runtime.h"
@@ -62,6 +67,8 @@ int main(int argc, char** argv) {
   app.add_option("--hairstyles", hairstyles, "Reference hairstyles read from the store")->capture_default_str();
   app.add_option("--samples", samples, "Model samples (one per preview prompt, cycled)")->capture_default_str();
   app.add_option("--steps", steps, "Sampling steps")->capture_default_str();
+  double cfg = 1.5;
+  app.add_option("--cfg", cfg, "Guidance scale of the model samples")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     const torch::Device device(device_name(select_device(common.device)));
@@ -98,6 +105,50 @@ int main(int argc, char** argv) {
       Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
       return measure_hair(st, head, landmarks);
     };
+    {
+      AgreementTally tally;
+      std::map<std::string, std::vector<float>> by_texture;
+      const std::int64_t n = std::min<std::int64_t>(64, X.size(0));
+      for (std::int64_t r = 0; r < n; ++r) {
+        const auto& rec = ds.record(static_cast<std::size_t>(r));
+        if (!rec.attributes) continue;
+        const AttributeMeasurement a = measure(X[r]);
+        tally.add(compare_attributes(*rec.attributes, a.attributes));
+        by_texture[to_string(rec.attributes->texture)].push_back(a.curvature);
+      }
+      std::printf("reference guide maps decoded, measured vs labelled (%d): length %.1f %% texture %.1f %% bangs %.1f %%\n", tally.count,
+                  100.0 * tally.length / tally.count, 100.0 * tally.texture / tally.count, 100.0 * tally.bangs / tally.count);
+      for (auto& [t, c] : by_texture) {
+        std::sort(c.begin(), c.end());
+        std::printf("  %-8s n=%zu curvature median %.1f [%.1f, %.1f]\n", t.c_str(), c.size(), c[c.size() / 2], c.front(), c.back());
+      }
+    }
+    {
+      // Share of the per-texel variance that the hairstyle's attributes explain (per-position group means).
+      std::vector<std::int64_t> tex, len;
+      for (std::int64_t r = 0; r < X.size(0); ++r) {
+        const auto& a = ds.record(static_cast<std::size_t>(r)).attributes;
+        tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
+        len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
+      }
+      const torch::Tensor m = mask.to(torch::kBool);
+      const auto residual = [&](const std::vector<std::int64_t>& key) {
+        torch::Tensor res = torch::zeros_like(X);
+        std::map<std::int64_t, std::vector<std::int64_t>> groups;
+        for (std::size_t r = 0; r < key.size(); ++r) groups[key[r]].push_back(static_cast<std::int64_t>(r));
+        for (auto& [k, idx] : groups) {
+          const torch::Tensor ix = torch::tensor(idx, torch::kLong);
+          const torch::Tensor g = X.index_select(0, ix);
+          res.index_copy_(0, ix, g - g.mean(0, true));
+        }
+        return texels(res).pow(2).mean().item<double>();
+      };
+      const double total = (texels(X) - texels(X).mean(0)).pow(2).mean().item<double>();
+      std::vector<std::int64_t> none(tex.size(), 0), both(tex.size());
+      for (std::size_t r = 0; r < tex.size(); ++r) both[r] = tex[r] * 100 + len[r];
+      std::printf("per-texel variance explained by position %.3f, +texture %.3f, +length %.3f, +both %.3f\n",
+                  1 - residual(none) / total, 1 - residual(tex) / total, 1 - residual(len) / total, 1 - residual(both) / total);
+    }
     std::printf("decoded curvature (1/m) of reference maps with added noise (RMS per channel, normalised units)\n");
     std::printf("%-10s %8s %8s %8s %8s\n", "hairstyle", "noise", "iso", "top16", "rest");
     torch::manual_seed(common.seed);
@@ -121,6 +172,7 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.seed = common.seed;
+    g.cfg_scale = cfg;
     const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, g).cpu();
     const torch::Tensor pd = (texels(X) - s.mean).mm(s.vectors).pow(2).mean(0);
     const torch::Tensor pz = (texels(z) - s.mean).mm(s.vectors).pow(2).mean(0);
@@ -135,16 +187,23 @@ int main(int argc, char** argv) {
     }
 
     std::printf("\ndenoiser error RMS per direction group (16 reference maps, their first caption)\n");
-    std::printf("%8s %10s %10s %10s %10s\n", "sigma", "err top16", "err rest", "std top16", "std rest");
     const std::int64_t n = std::min<std::int64_t>(16, X.size(0));
     const torch::Tensor x0 = X.slice(0, 0, n).to(device);
     const TextCondition cond = model.encode(std::vector<std::string>(captions.begin(), captions.begin() + n));
-    for (double sigma : {0.02, 0.1, 0.5, 2.0}) {
-      const torch::Tensor d = model.net()->denoise(x0 + sigma * torch::randn_like(x0), torch::full({n}, sigma, x0.options()), cond);
-      const torch::Tensor e = texels((d - x0).cpu()).mm(s.vectors).pow(2).mean(0);
-      std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
+    const TextCondition null = null_condition(n, cond.dim(), device);
+    const TextCondition other = select_rows(cond, torch::arange(1, n + 1, torch::kLong).remainder(n).to(device));
+    std::printf("%8s %10s %10s %10s %10s %10s %10s\n", "sigma", "err top16", "err rest", "std top16", "std rest", "err null", "err wrong");
+    for (double sigma : {0.02, 0.1, 0.5, 2.0, 8.0}) {
+      const torch::Tensor xn = x0 + sigma * torch::randn_like(x0);
+      const torch::Tensor sig = torch::full({n}, sigma, x0.options());
+      const auto err = [&](const TextCondition& c) {
+        return texels((model.net()->denoise(xn, sig, c) - x0).cpu()).mm(s.vectors).pow(2).mean(0);
+      };
+      const torch::Tensor e = err(cond);
+      std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
                   e.slice(0, kTop).mean().sqrt().item<double>(), pd.slice(0, 0, kTop).mean().sqrt().item<double>(),
-                  pd.slice(0, kTop).mean().sqrt().item<double>());
+                  pd.slice(0, kTop).mean().sqrt().item<double>(), err(null).mean().sqrt().item<double>(),
+                  err(other).mean().sqrt().item<double>());
     }
     return 0;
   });

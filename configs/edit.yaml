@@ -14,4 +14,5 @@ edit:
   sampling:
     steps: 50
     cfg_scale: 1.5
-    sampler: euler_a
+    sampler: euler_a    # euler_a | euler | heun | dpmpp_2m
+    start: noise        # noise (fresh seeded noise, Imagic) | inversion (the input inverted; deterministic samplers)

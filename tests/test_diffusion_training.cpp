@@ -227,6 +227,21 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   for (const auto& [k, v] : haar::named_state(*model.net())) CHECK(torch::equal(v, snapshot.at(k)));
   CHECK(haar::testing::read_text(weights) == before);
 
+  // Starting from the inverted input with a deterministic sampler: still reproducible, and
+  // the ancestral sampler is refused for it.
+  haar::EditOptions inv = o;
+  inv.finetune = false;
+  inv.start_from_inversion = true;
+  inv.sampling.sampler.sampler = haar::Sampler::Euler;
+  const haar::EditResult ri = haar::edit_latents(model, input, "short hair", inv);
+  REQUIRE(ri.latents.size() == 3);
+  CHECK(torch::allclose(ri.latents[0], haar::edit_latents(model, input, "short hair", inv).latents[0]));
+  CHECK_FALSE(torch::allclose(ri.latents[0], r.latents[0]));
+  inv.sampling.sampler.sampler = haar::Sampler::EulerAncestral;
+  CHECK_THROWS_WITH(haar::edit_latents(model, input, "short hair", inv), Catch::Contains("deterministic sampler"));
+  CHECK_THROWS_WITH(haar::read_edit_options(haar::ConfigReader::from_string("sampling:\n  start: inversion\n", "edit.yaml")),
+                    Catch::Contains("deterministic sampler"));
+
   haar::LatentMap wrong = input;
   wrong.latents = torch::zeros({64, 8, 8});
   CHECK_THROWS_WITH(haar::edit_latents(model, wrong, "short hair", o), Catch::Contains("another model"));

@@ -58,6 +58,28 @@ TEST_CASE("deterministic samplers are deterministic; the ancestral one follows i
   CHECK(!torch::equal(run(1), run(2)));
 }
 
+TEST_CASE("inversion follows the probability-flow ODE up, and Heun/Euler bring x0 back down", "[sampling]") {
+  // For Gaussian data the ODE is solved by x(σ) = x0·√(s² + σ²)/s: the inverted state is known exactly.
+  const double s = 0.5;
+  const std::vector<double> sigmas = haar::edm::karras_sigmas(200, 0.01, 80.0);
+  const torch::Tensor x0 = torch::randn({4, 3, 8, 8}) * s;
+  int steps_seen = 0;
+  const torch::Tensor xT = haar::invert(gaussian_denoiser(s), x0, sigmas, [&](int, int) { ++steps_seen; });
+  CHECK(steps_seen == 199);
+  const double exact = std::sqrt(s * s + 80.0 * 80.0) / s;
+  const double gain = (xT.norm() / x0.norm()).item<double>();
+  CHECK(gain == Approx(exact).epsilon(0.05));
+  CHECK((xT / gain - x0).abs().max().item<double>() < 1e-4);  // the direction is kept exactly
+  for (haar::Sampler m : {haar::Sampler::Euler, haar::Sampler::Heun}) {
+    haar::SamplerOptions o;
+    o.sampler = m;
+    const torch::Tensor back = haar::sample(gaussian_denoiser(s), xT, sigmas, {}, o);
+    INFO(haar::to_string(m));
+    CHECK(((back - x0).norm() / x0.norm()).item<double>() < 0.05);
+  }
+  CHECK_THROWS_AS(haar::invert(gaussian_denoiser(s), x0, {1.0, 0.5}), haar::ShapeError);
+}
+
 TEST_CASE("classifier-free guidance: 0 is unconditional, 1 conditional, above 1 extrapolates", "[sampling]") {
   // [D_c; D_u] = [1; 0] for every input.
   const haar::PairDenoiseFn both = [](const torch::Tensor& x2, double) {

@@ -73,6 +73,46 @@ TEST_CASE("padded context tokens do not change the output", "[unet]") {
   CHECK((a - unet->forward(x, sigma, padded)).abs().max().item<float>() > 1e-4f);
 }
 
+TEST_CASE("pooled_context adds label_emb (laid out like time_embed) that feeds the mean real token to every ResBlock", "[unet]") {
+  haar::UNetOptions o = tiny();
+  const std::int64_t plain = count_parameters(*haar::UNet(o));
+  o.pooled_context = true;
+  torch::manual_seed(2);
+  haar::UNet unet(o);
+  const std::int64_t emb = 4 * o.model_channels;
+  REQUIRE(unet->label_emb);
+  CHECK(count_parameters(*unet) == plain + o.context_dim * emb + emb + emb * emb + emb);
+  const auto params = unet->named_parameters();
+  CHECK(params["label_emb.0.weight"].sizes() == torch::IntArrayRef({emb, o.context_dim}));
+  CHECK(params.contains("label_emb.2.bias"));
+  CHECK_FALSE(haar::UNet(tiny())->named_parameters().contains("label_emb.0.weight"));
+
+  // Masked mean: padding ignored, the null condition's zero token pools to zero.
+  const torch::Tensor ctx = torch::tensor({1.f, 2.f, 3.f, 100.f}).view({1, 4, 1});
+  const torch::Tensor mask = torch::tensor({true, true, true, false}).view({1, 4});
+  CHECK(haar::pooled_context(ctx, mask).item<float>() == Approx(2.f));
+  CHECK(haar::pooled_context(ctx, {}).item<float>() == Approx(26.5f));
+  CHECK(haar::pooled_context(torch::zeros({2, 1, 16}), torch::ones({2, 1}, torch::kBool)).abs().max().item<float>() == 0.f);
+
+  // With the SpatialTransformers' context projections zeroed, the prompt still reaches the output.
+  for (auto& p : unet->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  for (auto& item : unet->named_parameters()) {
+    torch::NoGradGuard g;
+    const std::string& name = item.key();
+    if (name.find("attn2.to_k") != std::string::npos || name.find("attn2.to_v") != std::string::npos) item.value().zero_();
+  }
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({1, 8, 16, 16}), sigma = torch::tensor({1.f});
+  const torch::Tensor c1 = torch::randn({1, 3, 16}), c2 = torch::randn({1, 3, 16});
+  CHECK((unet->forward(x, sigma, c1) - unet->forward(x, sigma, c2)).abs().max().item<float>() > 1e-4f);
+  const torch::Tensor padded = torch::cat({c1, torch::randn({1, 2, 16}) * 5}, 1);
+  const torch::Tensor pmask = torch::tensor({true, true, true, false, false}).view({1, 5});
+  CHECK((unet->forward(x, sigma, c1) - unet->forward(x, sigma, padded, pmask)).abs().max().item<float>() < 1e-4f);
+}
+
 TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet]") {
   const torch::Tensor e = haar::sigma_embedding(torch::tensor({2.f}), 320);
   CHECK(e.sizes() == torch::IntArrayRef({1, 320}));

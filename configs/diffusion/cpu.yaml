@@ -24,6 +24,7 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw              # raw (the reference) | quarter_log (EDM)
+    pooled_context: true              # also feed the mean text token to every ResBlock (label_emb); docs/config.md
   text:
     encoder: transformer              # transformer | precomputed | torchscript
     vocab: ""                         # empty = built from the training captions

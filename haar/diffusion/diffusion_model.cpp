@@ -99,6 +99,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["transformer_depth"] = m.unet.transformer_depth;
   u["context_dim"] = m.unet.context_dim;
   u["sigma_embedding"] = m.unet.quarter_log_sigma ? "quarter_log" : "raw";
+  u["pooled_context"] = m.unet.pooled_context;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;

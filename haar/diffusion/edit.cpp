@@ -39,6 +39,11 @@ std::pair<double, double> ends(const std::vector<double>& v) {
 
 }  // namespace
 
+void check_edit_options(const EditOptions& o) {
+  if (o.start_from_inversion && o.sampling.sampler.sampler == Sampler::EulerAncestral)
+    throw ConfigError("edit: start 'inversion' needs a deterministic sampler (euler, heun or dpmpp_2m), not euler_a");
+}
+
 EditOptions read_edit_options(ConfigReader c) {
   EditOptions o;
   o.steps1 = c.get_in_range("steps1", o.steps1, 1, 1000000);
@@ -56,6 +61,8 @@ EditOptions read_edit_options(ConfigReader c) {
   o.sampling.steps = s.get_in_range("steps", o.sampling.steps, 1, 1000);
   o.sampling.cfg_scale = s.get_in_range("cfg_scale", o.sampling.cfg_scale, -100.0, 100.0);
   o.sampling.sampler.sampler = sampler_from_string(s.get_choice("sampler", "euler_a", {"euler_a", "euler", "heun", "dpmpp_2m"}));
+  o.start_from_inversion = s.get_choice("start", "noise", {"noise", "inversion"}) == "inversion";
+  check_edit_options(o);
   s.finish();
   c.finish();
   return o;
@@ -126,11 +133,15 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   }
   lap(1);
 
-  // Stage 3: one row per α, all with the same noise stream.
+  // Stage 3: one row per α, all from the same start (and the same ancestral noise stream).
+  check_edit_options(o);
+  const auto states = static_cast<std::int64_t>(o.alphas.size());
   std::vector<torch::Tensor> ctx;
   for (double a : o.alphas) ctx.push_back(target.context * a + optimised.context * (1 - a));
-  const TextCondition walk{torch::cat(ctx), target.mask.repeat({static_cast<std::int64_t>(o.alphas.size()), 1})};
-  const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling);
+  const TextCondition walk{torch::cat(ctx), target.mask.repeat({states, 1})};
+  const torch::Tensor start = o.start_from_inversion ? invert_latents(*net, x0, optimised, o.sampling).expand({states, -1, -1, -1}).contiguous()
+                                                     : torch::Tensor();
+  const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling, {}, start);
   for (std::int64_t i = 0; i < z.size(0); ++i) result.latents.push_back(z[i]);
   lap(2);
   return result;

@@ -4,7 +4,9 @@
 //      denoiser reconstructs the input's latents under the training loss;
 //   2. (optional) fine-tuning: a copy of the denoiser is trained on the input with e_opt fixed;
 //   3. sampling along c_α = α·e_tgt + (1 − α)·e_opt with shared noise: α = 0 gives the input back,
-//      α = 1 the edit.
+//      α = 1 the edit. The shared start is either fresh seeded noise (Imagic, the reference) or the
+//      input inverted along the probability-flow ODE under e_opt (DDIM inversion), from which a
+//      deterministic sampler at α = 0 returns close to the input itself.
 // The model passed in is never modified (stage 2 trains a copy); nothing is written to disk here.
 #include <torch/torch.h>
 
@@ -28,11 +30,14 @@ struct EditOptions {
   bool finetune = true;
   double beta1 = 0.95, beta2 = 0.999, eps = 1e-6, weight_decay = 1e-3;
   std::vector<double> alphas = {0.0, 0.25, 0.5, 0.75, 1.0};
+  bool start_from_inversion = false;  // sampling.start: noise (false) | inversion (true)
   GenerateOptions sampling;  // seed, steps, cfg, sampler of stage 3; seed also drives stages 1–2
 };
 
 // Reads (and finishes) an `edit:` section (configs/edit.yaml).
 EditOptions read_edit_options(ConfigReader section);
+// ConfigError for combinations that cannot work (inversion with the ancestral sampler).
+void check_edit_options(const EditOptions& options);
 
 struct EditResult {
   std::vector<torch::Tensor> latents;  // per α: normalised guide latents [C, P, P]

@@ -12,14 +12,35 @@
 
 namespace haar {
 
+namespace {
+
+// Guided D(x; σ) for the rows of `c`, cond and uncond in one batch; counts evaluations into `done`.
+DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, double cfg_scale, std::int64_t& done, std::int64_t total,
+                          const SampleProgressFn& progress) {
+  const TextCondition pair = concat_conditions({c, null_condition(c.batch(), c.dim(), c.context.device())});
+  return classifier_free_guidance(
+      [&net, pair, &done, total, progress, b = c.batch()](const torch::Tensor& x2, double sigma) {
+        const torch::Tensor d = net.denoise(x2, torch::full({x2.size(0)}, sigma, x2.options()), pair);
+        done += b;
+        if (progress) progress(done, total);
+        return d;
+      },
+      cfg_scale);
+}
+
+}  // namespace
+
 torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
-                             const GenerateOptions& o, const SampleProgressFn& progress) {
+                             const GenerateOptions& o, const SampleProgressFn& progress, const torch::Tensor& initial) {
   const std::int64_t n = cond.batch();
   if (static_cast<std::int64_t>(noise_ids.size()) != n)
     throw ShapeError("sample_latents: " + std::to_string(noise_ids.size()) + " noise ids for " + std::to_string(n) + " conditions");
   if (o.steps < 1) throw ConfigError("sampling needs at least 1 step");
   torch::InferenceMode inference;
   const int C = net.config().unet.in_channels, P = net.config().guide_resolution;
+  if (initial.defined() && initial.sizes() != torch::IntArrayRef{n, C, P, P})
+    throw ShapeError("sample_latents: initial state " + c10::str(initial.sizes()) + " must be [" + std::to_string(n) + ", " +
+                     std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "]");
   const torch::Device device = cond.context.device();
   const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
   const std::int64_t total = n * evaluations_per_sample(o.sampler.sampler, o.steps);
@@ -28,7 +49,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
   std::vector<torch::Tensor> out;
   const std::int64_t B = std::max(1, o.batch);
   for (std::int64_t start = 0; start < n; start += B) {
-    const std::int64_t stop = std::min(n, start + B), b = stop - start;
+    const std::int64_t stop = std::min(n, start + B);
     // Noise is drawn on the CPU from one generator per sample, so CPU and CUDA runs start alike.
     std::vector<at::Generator> gens;
     for (std::int64_t i = start; i < stop; ++i)
@@ -39,21 +60,21 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
       return torch::stack(rows).to(device);
     };
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
-    const TextCondition c = select_rows(cond, index);
-    const TextCondition pair = concat_conditions({c, null_condition(b, cond.dim(), device)});
-    const DenoiseFn denoise = classifier_free_guidance(
-        [&](const torch::Tensor& x2, double sigma) {
-          const torch::Tensor s = torch::full({x2.size(0)}, sigma, x2.options());
-          const torch::Tensor d = net.denoise(x2, s, pair);
-          done += b;
-          if (progress) progress(done, total);
-          return d;
-        },
-        o.cfg_scale);
-    torch::Tensor x = draw() * sigmas.front();
-    out.push_back(sample(denoise, x, sigmas, [&](int) { return draw(); }, o.sampler));
+    const DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
+    const torch::Tensor x = draw() * sigmas.front();
+    const torch::Tensor x_start = initial.defined() ? initial.slice(0, start, stop).to(device) : x;
+    out.push_back(sample(denoise, x_start, sigmas, [&](int) { return draw(); }, o.sampler));
   }
   return torch::cat(out);
+}
+
+torch::Tensor invert_latents(HaarDiffusionImpl& net, const torch::Tensor& x0, const TextCondition& cond, const GenerateOptions& o) {
+  if (x0.dim() != 4 || x0.size(0) != cond.batch())
+    throw ShapeError("invert_latents: latents " + c10::str(x0.sizes()) + " must be [" + std::to_string(cond.batch()) + ", C, P, P]");
+  torch::InferenceMode inference;
+  std::int64_t done = 0;
+  const DenoiseFn denoise = guided_denoiser(net, cond, o.cfg_scale, done, 0, {});
+  return invert(denoise, x0.to(cond.context.device()), edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho));
 }
 
 std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance) {

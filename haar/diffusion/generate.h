@@ -32,8 +32,14 @@ struct GenerateOptions {
 // the result does not depend on batch size or on the other samples, and rows with equal noise ids share
 // noise (interpolation). Returns normalised latents [N, C, P, P].
 using SampleProgressFn = std::function<void(std::int64_t done_evaluations, std::int64_t total_evaluations)>;
+// `initial` [N, C, P, P], when given, replaces the seeded start (it is the state at σ_max, e.g. from
+// invert_latents); ancestral noise still comes from the seeded streams.
 torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
-                             const GenerateOptions& options, const SampleProgressFn& progress = {});
+                             const GenerateOptions& options, const SampleProgressFn& progress = {}, const torch::Tensor& initial = {});
+
+// The σ_max state from which options' schedule, condition and guidance lead back to the normalised
+// latents x0 [N, C, P, P] (invert() on the guided denoiser). Deterministic samplers only use it well.
+torch::Tensor invert_latents(HaarDiffusionImpl& net, const torch::Tensor& x0, const TextCondition& cond, const GenerateOptions& options);
 
 // The guide grid of a model: the P×P scalp raster, whose valid texels hold the guide strands.
 ScalpMap guide_scalp(const Head& head, int P);

@@ -84,6 +84,17 @@ torch::Tensor sample(const DenoiseFn& denoise, torch::Tensor x, const std::vecto
   return x;
 }
 
+torch::Tensor invert(const DenoiseFn& denoise, torch::Tensor x, const std::vector<double>& sigmas, const StepFn& on_step) {
+  if (sigmas.size() < 2 || sigmas.back() != 0.0) throw ShapeError("invert: the σ schedule must have ≥ 2 entries and end in 0");
+  const int steps = static_cast<int>(sigmas.size()) - 2;
+  for (int k = 0; k < steps; ++k) {
+    const double s = sigmas[sigmas.size() - 2 - k], s_next = sigmas[sigmas.size() - 3 - k];
+    x = x + derivative(x, denoise(x, s), s) * (s_next - s);
+    if (on_step) on_step(k + 1, steps);
+  }
+  return x;
+}
+
 DenoiseFn classifier_free_guidance(const PairDenoiseFn& both, double scale) {
   return [both, scale](const torch::Tensor& x, double sigma) {
     const torch::Tensor d = both(torch::cat({x, x}), sigma);

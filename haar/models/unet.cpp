@@ -138,6 +138,12 @@ torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim) {
   return torch::cat({torch::cos(args), torch::sin(args)}, 1);
 }
 
+torch::Tensor pooled_context(const torch::Tensor& context, const torch::Tensor& mask) {
+  if (!mask.defined()) return context.to(torch::kFloat).mean(1);
+  const torch::Tensor w = mask.to(torch::kFloat).unsqueeze(-1);
+  return (context.to(torch::kFloat) * w).sum(1) / w.sum(1).clamp_min(1.0);
+}
+
 UNetOptions read_unet_options(ConfigReader c) {
   UNetOptions o;
   o.in_channels = c.get_in_range("in_channels", o.in_channels, 1, 4096);
@@ -150,6 +156,7 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.transformer_depth = c.get_in_range("transformer_depth", o.transformer_depth, 1, 64);
   o.context_dim = c.get_in_range("context_dim", o.context_dim, 1, 16384);
   o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
+  o.pooled_context = c.get("pooled_context", o.pooled_context);
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
     if (m < 1 || (m * o.model_channels) % 32) c.fail("channel_mult", "each model_channels × multiplier must be a positive multiple of 32 (GroupNorm)");
@@ -162,6 +169,8 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
     throw ConfigError("unet: model_channels must be a multiple of 32 and of num_heads");
   const int mc = o.model_channels, emb_dim = 4 * mc;
   time_embed = register_module("time_embed", nn::Sequential(nn::Linear(mc, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
+  if (o.pooled_context)
+    label_emb = register_module("label_emb", nn::Sequential(nn::Linear(o.context_dim, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
   const auto attends = [&](int ds) {
     return std::find(o.attention_resolutions.begin(), o.attention_resolutions.end(), ds) != o.attention_resolutions.end();
   };
@@ -236,8 +245,9 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   // Inputs arrive in float32 and are cast to the weights' dtype (bf16 inference); the output is float32.
   const auto dtype = time_embed->parameters().front().scalar_type();
   const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
-  const torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
+  torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
   const torch::Tensor ctx = context.to(dtype);
+  if (label_emb) emb = emb + label_emb->forward(pooled_context(context, context_mask).to(dtype));
   std::vector<torch::Tensor> skips;
   torch::Tensor h = x.to(dtype);
   for (auto& block : *input_blocks) {

@@ -24,6 +24,10 @@ struct UNetOptions {
   int transformer_depth = 1;
   int context_dim = 768;
   bool quarter_log_sigma = false;  // embed ¼·ln σ (EDM) instead of raw σ (the reference)
+  // Also add the masked mean of the text tokens, through an MLP `label_emb` laid out like `time_embed`, to
+  // the σ embedding: every ResBlock then sees the prompt, not only the SpatialTransformers (the pooled
+  // text embedding of Imagen and SDXL). Off in the reference, whose weights have no label_emb.
+  bool pooled_context = false;
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -59,6 +63,7 @@ class UNetImpl : public torch::nn::Module {
   void set_precision(Precision p);
 
   torch::nn::Sequential time_embed{nullptr};
+  torch::nn::Sequential label_emb{nullptr};  // only with options.pooled_context
   torch::nn::ModuleList input_blocks{nullptr}, output_blocks{nullptr};
   EmbedSequential middle_block{nullptr};
   torch::nn::Sequential out{nullptr};
@@ -72,6 +77,10 @@ TORCH_MODULE(UNet);
 // by name: its `model_ema` state dict (or `model` with use_ema = false). Strict: every key and shape must
 // match the configured U-Net; errors name the file and the key.
 void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema = true);
+
+// Mean of the real tokens of a context [B, L, D] under its padding mask [B, L] (all real when undefined):
+// [B, D] float32. The null condition's single zero token pools to zero.
+torch::Tensor pooled_context(const torch::Tensor& context, const torch::Tensor& mask);
 
 // Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);
