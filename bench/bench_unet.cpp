@@ -12,6 +12,7 @@
 #include "haar/core/config.h"
 #include "haar/core/paths.h"
 #include "haar/core/runtime.h"
+#include "haar/models/module_state.h"
 #include "haar/models/unet.h"
 #include "bench_util.h"
 
@@ -35,18 +36,23 @@ int main(int argc, char** argv) {
     // Errors of the raw network output F and of the denoised D = c_skip·x + c_out·F (EDM, σ = 1, σ_d = 0.5),
     // what a sampling step consumes.
     const double sd = 0.5, c_skip = sd * sd / (1 + sd * sd), c_out = sd / std::sqrt(1 + sd * sd);
-    std::printf("%-8s %6s %12s %12s %8s %12s %12s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err");
+    // "weights only": fp32 arithmetic with the bf16-rounded weights, the part of the error that no
+    // fp32 accumulation or fp32 residual stream can remove.
+    std::printf("%-8s %6s %12s %12s %8s %12s %12s %14s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err",
+                "weights only");
     for (const auto& name : configs) {
       ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / (name + ".yaml"));
       torch::manual_seed(0);
       UNet unet(read_unet_options(root.section("model", true).section("unet")));
       randomise_zero_parameters(*unet);
       unet->to(device);
+      const TensorMap exact = named_state(*unet);
       unet->eval();
       torch::InferenceMode guard;
       const auto& o = unet->options();
       for (int b : batches) {
         unet->set_precision(Precision::FP32);
+        restore_state(*unet, exact, "", "<bench weights>");  // undo the previous batch's bf16 rounding
         const torch::Tensor x = torch::randn({b, o.in_channels, 32, 32}, device), s = torch::full({b}, 1.0, device);
         const torch::Tensor ctx = torch::randn({b, tokens, o.context_dim}, device);
         const double t32 = median_time(runs, [&] { unet->forward(x, s, ctx); });
@@ -57,7 +63,10 @@ int main(int argc, char** argv) {
         const double rel = (y16 - y32).norm().item<double>() / y32.norm().item<double>();
         const torch::Tensor d32 = c_skip * x + c_out * y32;
         const double rel_d = (c_out * (y16 - y32)).norm().item<double>() / d32.norm().item<double>();
-        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e %12.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel, rel_d);
+        unet->set_precision(Precision::FP32);
+        const double rel_w = (unet->forward(x, s, ctx) - y32).norm().item<double>() / y32.norm().item<double>();
+        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e %12.2e %14.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel,
+                    rel_d, rel_w);
       }
     }
     return 0;

@@ -1,5 +1,7 @@
 #include "haar/diffusion/hairstyle_files.h"
 
+#include <ATen/Parallel.h>
+
 #include <sstream>
 
 #include "haar/core/config.h"
@@ -35,13 +37,17 @@ std::vector<std::string> parse_output_formats(const std::string& list) {
 }
 
 Image hairstyle_preview(const Strands& hair, const Head& head, int size, const std::string& label) {
-  RenderOptions o;
-  o.width = o.height = size;
-  std::vector<Image> views;
-  for (View v : {View::Front, View::Right, View::Back}) {
-    o.view = v;
-    views.push_back(render_hair(hair, &head.mesh, o));
-  }
+  // The three views are independent renders: one per intra-op thread.
+  const std::vector<View> which = {View::Front, View::Right, View::Back};
+  std::vector<Image> views(which.size());
+  at::parallel_for(0, static_cast<std::int64_t>(which.size()), 1, [&](std::int64_t begin, std::int64_t end) {
+    for (std::int64_t i = begin; i < end; ++i) {
+      RenderOptions o;
+      o.width = o.height = size;
+      o.view = which[static_cast<std::size_t>(i)];
+      views[static_cast<std::size_t>(i)] = render_hair(hair, &head.mesh, o);
+    }
+  });
   SheetOptions so;
   so.columns = 3;
   return contact_sheet(views, {label, "side", "back"}, so);
