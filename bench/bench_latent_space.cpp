@@ -131,7 +131,6 @@ int main(int argc, char** argv) {
         tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
         len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
       }
-      const torch::Tensor m = mask.to(torch::kBool);
       const auto residual = [&](const std::vector<std::int64_t>& key) {
         torch::Tensor res = torch::zeros_like(X);
         std::map<std::int64_t, std::vector<std::int64_t>> groups;

@@ -227,20 +227,30 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   for (const auto& [k, v] : haar::named_state(*model.net())) CHECK(torch::equal(v, snapshot.at(k)));
   CHECK(haar::testing::read_text(weights) == before);
 
-  // Starting from the inverted input with a deterministic sampler: still reproducible, and
-  // the ancestral sampler is refused for it.
+  // Starting from the inverted input with a deterministic sampler: reproducible, α = 0 lands much closer
+  // to the input than a walk from fresh noise with the same sampler; the ancestral sampler is refused.
   haar::EditOptions inv = o;
   inv.finetune = false;
-  inv.start_from_inversion = true;
+  inv.sampling.steps = 40;
   inv.sampling.sampler.sampler = haar::Sampler::Euler;
+  const haar::EditResult from_noise = haar::edit_latents(model, input, "short hair", inv);
+  inv.start_from_inversion = true;
   const haar::EditResult ri = haar::edit_latents(model, input, "short hair", inv);
   REQUIRE(ri.latents.size() == 3);
   CHECK(torch::allclose(ri.latents[0], haar::edit_latents(model, input, "short hair", inv).latents[0]));
-  CHECK_FALSE(torch::allclose(ri.latents[0], r.latents[0]));
+  const torch::Tensor m = input.mask.to(torch::kFloat);
+  const torch::Tensor x_in = model.config().latents.normalise(input.latents, input.mask);
+  const auto rms = [&](const torch::Tensor& z) { return ((z - x_in).pow(2) * m).sum().div(m.sum() * z.size(0)).sqrt().item<double>(); };
+  INFO("inverted " << rms(ri.latents[0]) << ", from noise " << rms(from_noise.latents[0]));
+  CHECK(rms(ri.latents[0]) < 0.35 * rms(from_noise.latents[0]));  // 0.25 measured with this barely trained model
   inv.sampling.sampler.sampler = haar::Sampler::EulerAncestral;
   CHECK_THROWS_WITH(haar::edit_latents(model, input, "short hair", inv), Catch::Contains("deterministic sampler"));
-  CHECK_THROWS_WITH(haar::read_edit_options(haar::ConfigReader::from_string("sampling:\n  start: inversion\n", "edit.yaml")),
-                    Catch::Contains("deterministic sampler"));
+  inv.sampling.sampler.sampler = haar::Sampler::Heun;
+  inv.sampling.steps = 1;
+  CHECK_THROWS_WITH(haar::check_edit_options(inv), Catch::Contains("at least 2 sampling steps"));
+  // The config may say inversion with the default euler_a: a --sampler flag can still fix it.
+  CHECK(haar::read_edit_options(haar::ConfigReader::from_string("sampling:\n  start: inversion\n", "edit.yaml")).start_from_inversion);
+  CHECK_THROWS_WITH(haar::sample_latents(*model.net(), c, {0}, g, {}, torch::zeros({1, 16, 4, 4})), Catch::Contains("initial state"));
 
   haar::LatentMap wrong = input;
   wrong.latents = torch::zeros({64, 8, 8});

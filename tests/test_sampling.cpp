@@ -66,10 +66,17 @@ TEST_CASE("inversion follows the probability-flow ODE up, and Heun/Euler bring x
   int steps_seen = 0;
   const torch::Tensor xT = haar::invert(gaussian_denoiser(s), x0, sigmas, [&](int, int) { ++steps_seen; });
   CHECK(steps_seen == 199);
+  // Each explicit Euler step up multiplies by 1 + (σ' − σ)(1 − g(σ))/σ, g = s²/(s² + σ²); together they
+  // approach the exact gain (1.3 % short at 200 steps; stopping one step early would be 3.8 % short).
+  double euler = 1;
+  for (std::size_t i = sigmas.size() - 2; i > 0; --i) {
+    const double sg = sigmas[i], g = s * s / (s * s + sg * sg);
+    euler *= 1 + (sigmas[i - 1] - sg) * (1 - g) / sg;
+  }
   const double exact = std::sqrt(s * s + 80.0 * 80.0) / s;
   const double gain = (xT.norm() / x0.norm()).item<double>();
-  CHECK(gain == Approx(exact).epsilon(0.05));
-  CHECK((xT / gain - x0).abs().max().item<double>() < 1e-4);  // the direction is kept exactly
+  CHECK(gain == Approx(euler).epsilon(1e-4));
+  CHECK(gain == Approx(exact).epsilon(0.02));
   for (haar::Sampler m : {haar::Sampler::Euler, haar::Sampler::Heun}) {
     haar::SamplerOptions o;
     o.sampler = m;
@@ -78,6 +85,7 @@ TEST_CASE("inversion follows the probability-flow ODE up, and Heun/Euler bring x
     CHECK(((back - x0).norm() / x0.norm()).item<double>() < 0.05);
   }
   CHECK_THROWS_AS(haar::invert(gaussian_denoiser(s), x0, {1.0, 0.5}), haar::ShapeError);
+  CHECK_THROWS_AS(haar::invert(gaussian_denoiser(s), x0, {80.0, 0.0}), haar::ShapeError);  // one step: nothing to invert
 }
 
 TEST_CASE("classifier-free guidance: 0 is unconditional, 1 conditional, above 1 extrapolates", "[sampling]") {

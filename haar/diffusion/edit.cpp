@@ -40,8 +40,10 @@ std::pair<double, double> ends(const std::vector<double>& v) {
 }  // namespace
 
 void check_edit_options(const EditOptions& o) {
-  if (o.start_from_inversion && o.sampling.sampler.sampler == Sampler::EulerAncestral)
+  if (!o.start_from_inversion) return;
+  if (o.sampling.sampler.sampler == Sampler::EulerAncestral)
     throw ConfigError("edit: start 'inversion' needs a deterministic sampler (euler, heun or dpmpp_2m), not euler_a");
+  if (o.sampling.steps < 2) throw ConfigError("edit: start 'inversion' needs at least 2 sampling steps");
 }
 
 EditOptions read_edit_options(ConfigReader c) {
@@ -62,7 +64,6 @@ EditOptions read_edit_options(ConfigReader c) {
   o.sampling.cfg_scale = s.get_in_range("cfg_scale", o.sampling.cfg_scale, -100.0, 100.0);
   o.sampling.sampler.sampler = sampler_from_string(s.get_choice("sampler", "euler_a", {"euler_a", "euler", "heun", "dpmpp_2m"}));
   o.start_from_inversion = s.get_choice("start", "noise", {"noise", "inversion"}) == "inversion";
-  check_edit_options(o);
   s.finish();
   c.finish();
   return o;

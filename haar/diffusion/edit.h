@@ -36,7 +36,8 @@ struct EditOptions {
 
 // Reads (and finishes) an `edit:` section (configs/edit.yaml).
 EditOptions read_edit_options(ConfigReader section);
-// ConfigError for combinations that cannot work (inversion with the ancestral sampler).
+// ConfigError for combinations that cannot work (inversion with the ancestral sampler or one step);
+// edit_latents checks too, and tools call it once their flags have overridden the config.
 void check_edit_options(const EditOptions& options);
 
 struct EditResult {

@@ -85,7 +85,7 @@ torch::Tensor sample(const DenoiseFn& denoise, torch::Tensor x, const std::vecto
 }
 
 torch::Tensor invert(const DenoiseFn& denoise, torch::Tensor x, const std::vector<double>& sigmas, const StepFn& on_step) {
-  if (sigmas.size() < 2 || sigmas.back() != 0.0) throw ShapeError("invert: the σ schedule must have ≥ 2 entries and end in 0");
+  if (sigmas.size() < 3 || sigmas.back() != 0.0) throw ShapeError("invert: the σ schedule must have ≥ 3 entries (2 steps) and end in 0");
   const int steps = static_cast<int>(sigmas.size()) - 2;
   for (int k = 0; k < steps; ++k) {
     const double s = sigmas[sigmas.size() - 2 - k], s_next = sigmas[sigmas.size() - 3 - k];

@@ -35,7 +35,8 @@ torch::Tensor sample(const DenoiseFn& denoise, torch::Tensor x, const std::vecto
 
 // The probability-flow ODE run backwards (DDIM-style inversion): from clean x0 up the same schedule
 // (descending, ending in 0) with explicit Euler steps to the noise x(σ_0) from which the deterministic
-// samplers return to about x0. The first step treats x0 as the state at σ_{N−1} (an error of ≈ σ_min).
+// samplers return to about x0. The first step treats x0 as the state at σ_{N−1} (an error of ≈ σ_min);
+// a one-step schedule has nothing to integrate and is refused.
 torch::Tensor invert(const DenoiseFn& denoise, torch::Tensor x0, const std::vector<double>& sigmas, const StepFn& on_step = {});
 
 // Guidance on the denoised prediction, as the reference: D = D_u + g·(D_c − D_u) for g > 0, D_u for

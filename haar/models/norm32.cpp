@@ -22,9 +22,22 @@ torch::Tensor LayerNorm32Impl::forward(const torch::Tensor& x) {
 }
 
 void cast_keeping_norms_fp32(torch::nn::Module& module, torch::Dtype dtype) {
-  module.to(dtype);
+  // Module::to is recursive: keep the norms' exact float32 values aside so the round trip through
+  // `dtype` does not round their affine parameters.
+  std::vector<std::pair<std::shared_ptr<torch::nn::Module>, std::vector<torch::Tensor>>> norms;
   for (const auto& m : module.modules())
-    if (m->as<GroupNorm32Impl>() || m->as<LayerNorm32Impl>()) m->to(torch::kFloat);
+    if (m->as<GroupNorm32Impl>() || m->as<LayerNorm32Impl>()) {
+      std::vector<torch::Tensor> values;
+      for (const auto& p : m->parameters(false)) values.push_back(p.detach().to(torch::kFloat, false, true));
+      norms.emplace_back(m, std::move(values));
+    }
+  module.to(dtype);
+  torch::NoGradGuard no_grad;
+  for (auto& [m, values] : norms) {
+    m->to(torch::kFloat);
+    auto params = m->parameters(false);
+    for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(values[i]);
+  }
 }
 
 }  // namespace haar
