@@ -7,7 +7,8 @@
 //  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread,
 //     and with the null or another hairstyle's caption (how much the prompt informs the denoiser);
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
-// themselves, and the share of per-texel variance that position, texture and length explain.
+// themselves, the share of per-texel variance that position, texture and length explain, and how a
+// per-texel Gaussian surrogate of each texture class decodes.
 // This is the measurement behind `model.latents.normalise: whiten` (docs/config.md).
 #include <spdlog/spdlog.h>
 
@@ -147,6 +148,36 @@ int main(int argc, char** argv) {
       for (std::size_t r = 0; r < tex.size(); ++r) both[r] = tex[r] * 100 + len[r];
       std::printf("per-texel variance explained by position %.3f, +texture %.3f, +length %.3f, +both %.3f\n",
                   1 - residual(none) / total, 1 - residual(tex) / total, 1 - residual(len) / total, 1 - residual(both) / total);
+    }
+    {
+      // A Gaussian surrogate per texture class: each texel drawn from N(class mean at that position,
+      // class residual covariance). What a denoiser that only learned first and second moments would
+      // sample; if it decodes much curlier than the class itself, per-texel non-Gaussian structure (the
+      // strand manifold) is what samples miss.
+      std::printf("Gaussian surrogate per texture class: decoded median curvature (1/m), class vs surrogate\n");
+      for (int t = 0; t < 4; ++t) {
+        std::vector<std::int64_t> idx;
+        for (std::int64_t r = 0; r < X.size(0); ++r) {
+          const auto& a = ds.record(static_cast<std::size_t>(r)).attributes;
+          if (a && static_cast<int>(a->texture) == t) idx.push_back(r);
+        }
+        if (idx.size() < 8) continue;
+        const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
+        const torch::Tensor mean = g.mean(0, true);
+        const torch::Tensor res = texels(g - mean);
+        const torch::Tensor L = torch::linalg_cholesky(res.t().mm(res) / static_cast<double>(res.size(0)) +
+                                                       1e-6 * torch::eye(C));
+        std::vector<float> real, fake;
+        torch::manual_seed(common.seed + static_cast<std::uint64_t>(t));
+        for (std::size_t k = 0; k < std::min<std::size_t>(6, idx.size()); ++k) {
+          real.push_back(measure(g[static_cast<std::int64_t>(k)]).curvature);
+          const torch::Tensor eps = torch::randn({P * P, C}).mm(L.t()).t().reshape({C, P, P});
+          fake.push_back(measure(mean[0] + eps).curvature);
+        }
+        std::sort(real.begin(), real.end());
+        std::sort(fake.begin(), fake.end());
+        std::printf("  %-8s %7.1f %7.1f\n", to_string(static_cast<Texture>(t)).c_str(), real[real.size() / 2], fake[fake.size() / 2]);
+      }
     }
     std::printf("decoded curvature (1/m) of reference maps with added noise (RMS per channel, normalised units)\n");
     std::printf("%-10s %8s %8s %8s %8s\n", "hairstyle", "noise", "iso", "top16", "rest");
