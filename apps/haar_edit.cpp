@@ -77,10 +77,10 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000));
   app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)");
   std::string sampler, start;
-  app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler_a)")->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));
+  app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler; the reference: euler_a with --start noise)")->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));
   app.add_option("--start", start,
                  "Shared start of the α walk: noise (fresh seeded noise, Imagic) | inversion (the input inverted along the ODE; needs "
-                 "a deterministic sampler) (config default noise)")
+                 "a deterministic sampler) (config default inversion)")
       ->check(CLI::IsMember({"noise", "inversion"}));
   app.add_option("--strands", strands, "Dense strands per state (0 = guides only)")->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();

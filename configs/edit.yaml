@@ -14,5 +14,5 @@ edit:
   sampling:
     steps: 50
     cfg_scale: 1.5
-    sampler: euler_a    # euler_a | euler | heun | dpmpp_2m
-    start: noise        # noise (fresh seeded noise, Imagic) | inversion (the input inverted; deterministic samplers)
+    sampler: euler      # euler_a (the reference) | euler | heun | dpmpp_2m
+    start: inversion    # inversion (the input carried up the sampling ODE; deterministic samplers) | noise (fresh seeded noise, the reference)

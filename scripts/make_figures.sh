@@ -2,8 +2,8 @@
 # Regenerates the figures and reports of the README and docs/ from the shipped default model (run after
 # scripts/make_default_model.sh). Times are for a 2-core CPU.
 #   docs/images/prompts.png           eight prompts that differ in length, texture and bangs     ~1 min
-#   docs/images/edit_strip.png        haar_edit of a "long straight hair" sample → "short hair"   ~8 min
-#   docs/eval/edit*.json              that edit's measurements, with and without fine-tuning
+#   docs/images/edit_strip.png        haar_edit of a "long straight hair" sample → "short hair"   ~9 min
+#   docs/eval/edit*.json              that edit's measurements: with and without fine-tuning, and from noise
 #   docs/eval/                        haar_eval report                                             ~7 min
 #   docs/benchmarks.json, out/bench/  bench_pipeline and bench_unet                               ~6 min
 set -euo pipefail
@@ -19,9 +19,11 @@ build/haar_sample --model "$M" "${args[@]}" --seed 1 --strands 30000 --formats p
 build/haar_sample --model "$M" -p "long straight hair" --seed 3 --strands 0 --formats data -o "$OUT/edit_input"
 build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 -o "$OUT/edit"
 build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 --no-finetune -o "$OUT/edit_noft"
+build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 --start noise --sampler euler_a -o "$OUT/edit_noise"
 cp "$OUT/edit/strip.png" docs/images/edit_strip.png
 cp "$OUT/edit/edit.json" docs/eval/edit.json
 cp "$OUT/edit_noft/edit.json" docs/eval/edit_no_finetune.json
+cp "$OUT/edit_noise/edit.json" docs/eval/edit_from_noise.json
 
 build/haar_eval --model "$M" --data out/data/synth_train.h5 -o docs/eval
 build/bench_pipeline --model "$M" --json docs/benchmarks.json --md out/bench/pipeline.md

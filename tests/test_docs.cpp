@@ -6,6 +6,7 @@
 #include <set>
 
 #include "haar/core/config.h"
+#include "haar/diffusion/edit.h"
 #include "haar/geometry/head_config.h"
 #include "haar/render/render_config.h"
 #include "test_util.h"
@@ -66,4 +67,14 @@ TEST_CASE("render config rejects bad values with file, line and key", "[docs]") 
   CHECK_THROWS_WITH(haar::read_render_config(reader("hair_color: [0.1, 0.2]\n")), Catch::Contains("three sRGB values"));
   CHECK_THROWS_WITH(haar::read_render_config(reader("hair_colour: [0.1, 0.2, 0.3]\n")),
                     Catch::Contains("did you mean 'hair_color'"));
+}
+
+TEST_CASE("configs/edit.yaml is accepted by haar_edit's reader and its checks", "[docs][edit]") {
+  haar::ConfigReader cfg = haar::ConfigReader::from_file(kSourceDir / "configs" / "edit.yaml");
+  const haar::EditOptions o = haar::read_edit_options(cfg.section("edit", true));
+  CHECK_NOTHROW(cfg.finish());
+  CHECK_NOTHROW(haar::check_edit_options(o));
+  CHECK(o.start_from_inversion);
+  CHECK(o.steps1 == 1500);
+  CHECK(o.steps2 == 600);
 }
