@@ -71,6 +71,7 @@ EditOptions read_edit_options(ConfigReader c) {
 
 EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std::string& prompt, const EditOptions& o,
                         const EditProgressFn& progress) {
+  check_edit_options(o);  // before minutes of stages 1–2, not after
   const DiffusionModelConfig& mc = model.config();
   const int P = mc.guide_resolution, C = mc.unet.in_channels;
   if (input.latents.dim() != 3 || input.latents.size(0) != C || input.latents.size(1) != P || input.latents.size(2) != P)
@@ -135,7 +136,6 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   lap(1);
 
   // Stage 3: one row per α, all from the same start (and the same ancestral noise stream).
-  check_edit_options(o);
   const auto states = static_cast<std::int64_t>(o.alphas.size());
   std::vector<torch::Tensor> ctx;
   for (double a : o.alphas) ctx.push_back(target.context * a + optimised.context * (1 - a));

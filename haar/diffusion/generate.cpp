@@ -61,9 +61,10 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
     };
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
     const DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
-    const torch::Tensor x = draw() * sigmas.front();
-    const torch::Tensor x_start = initial.defined() ? initial.slice(0, start, stop).to(device) : x;
-    out.push_back(sample(denoise, x_start, sigmas, [&](int) { return draw(); }, o.sampler));
+    // Drawn even when `initial` replaces it, so the ancestral noise that follows is the same either way.
+    const torch::Tensor seeded = draw() * sigmas.front();
+    const torch::Tensor x = initial.defined() ? initial.slice(0, start, stop).to(device) : seeded;
+    out.push_back(sample(denoise, x, sigmas, [&](int) { return draw(); }, o.sampler));
   }
   return torch::cat(out);
 }

@@ -22,21 +22,14 @@ torch::Tensor LayerNorm32Impl::forward(const torch::Tensor& x) {
 }
 
 void cast_keeping_norms_fp32(torch::nn::Module& module, torch::Dtype dtype) {
-  // Module::to is recursive: keep the norms' exact float32 values aside so the round trip through
-  // `dtype` does not round their affine parameters.
-  std::vector<std::pair<std::shared_ptr<torch::nn::Module>, std::vector<torch::Tensor>>> norms;
-  for (const auto& m : module.modules())
-    if (m->as<GroupNorm32Impl>() || m->as<LayerNorm32Impl>()) {
-      std::vector<torch::Tensor> values;
-      for (const auto& p : m->parameters(false)) values.push_back(p.detach().to(torch::kFloat, false, true));
-      norms.emplace_back(m, std::move(values));
-    }
-  module.to(dtype);
+  // Module-by-module instead of the recursive Module::to, so the norms' float32 parameters are never
+  // touched (a round trip through bf16 would round them).
   torch::NoGradGuard no_grad;
-  for (auto& [m, values] : norms) {
-    m->to(torch::kFloat);
-    auto params = m->parameters(false);
-    for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(values[i]);
+  for (const auto& m : module.modules()) {
+    if (m->as<GroupNorm32Impl>() || m->as<LayerNorm32Impl>()) continue;
+    for (auto& p : m->parameters(false)) p.set_data(p.data().to(dtype));
+    for (auto& t : m->buffers(false))
+      if (t.is_floating_point()) t.set_data(t.data().to(dtype));
   }
 }
 
