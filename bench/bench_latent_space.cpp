@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
+#include <optional>
 
 #include "haar/core/app.h"
 #include "haar/core/runtime.h"
@@ -85,10 +86,12 @@ int main(int argc, char** argv) {
 
     std::vector<torch::Tensor> maps;
     std::vector<std::string> captions;
+    std::vector<std::optional<HairAttributes>> labels;  // per row of X (records without captions are skipped)
     for (std::size_t i = 0; i < ds.size() && static_cast<int>(maps.size()) < hairstyles; ++i) {
       if (ds.record(i).captions.empty()) continue;
       maps.push_back(norm.normalise(store.map(i).latents.slice(1, 0, store.T(), k).slice(2, 0, store.T(), k), mask));
       captions.push_back(ds.record(i).captions.front());
+      labels.push_back(ds.record(i).attributes);
     }
     const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell)
     const std::int64_t C = X.size(1);
@@ -111,11 +114,11 @@ int main(int argc, char** argv) {
       std::map<std::string, std::vector<float>> by_texture;
       const std::int64_t n = std::min<std::int64_t>(64, X.size(0));
       for (std::int64_t r = 0; r < n; ++r) {
-        const auto& rec = ds.record(static_cast<std::size_t>(r));
-        if (!rec.attributes) continue;
+        const auto& label = labels[static_cast<std::size_t>(r)];
+        if (!label) continue;
         const AttributeMeasurement a = measure(X[r]);
-        tally.add(compare_attributes(*rec.attributes, a.attributes));
-        by_texture[to_string(rec.attributes->texture)].push_back(a.curvature);
+        tally.add(compare_attributes(*label, a.attributes));
+        by_texture[to_string(label->texture)].push_back(a.curvature);
       }
       std::printf("reference guide maps decoded, measured vs labelled (%d): length %.1f %% texture %.1f %% bangs %.1f %%\n", tally.count,
                   100.0 * tally.length / tally.count, 100.0 * tally.texture / tally.count, 100.0 * tally.bangs / tally.count);
@@ -127,8 +130,7 @@ int main(int argc, char** argv) {
     {
       // Share of the per-texel variance that the hairstyle's attributes explain (per-position group means).
       std::vector<std::int64_t> tex, len;
-      for (std::int64_t r = 0; r < X.size(0); ++r) {
-        const auto& a = ds.record(static_cast<std::size_t>(r)).attributes;
+      for (const auto& a : labels) {
         tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
         len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
       }
@@ -157,10 +159,8 @@ int main(int argc, char** argv) {
       std::printf("Gaussian surrogate per texture class: decoded median curvature (1/m), class vs surrogate\n");
       for (int t = 0; t < 4; ++t) {
         std::vector<std::int64_t> idx;
-        for (std::int64_t r = 0; r < X.size(0); ++r) {
-          const auto& a = ds.record(static_cast<std::size_t>(r)).attributes;
-          if (a && static_cast<int>(a->texture) == t) idx.push_back(r);
-        }
+        for (std::size_t r = 0; r < labels.size(); ++r)
+          if (labels[r] && static_cast<int>(labels[r]->texture) == t) idx.push_back(static_cast<std::int64_t>(r));
         if (idx.size() < 8) continue;
         const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
         const torch::Tensor mean = g.mean(0, true);
