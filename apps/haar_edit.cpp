@@ -61,28 +61,33 @@ int main(int argc, char** argv) {
   add_common_options(app, common);
   std::string input, prompt, out = "out/edit", model_dir = (data_dir() / "models" / "default").string();
   std::string config_path = (config_dir() / "edit.yaml").string(), alphas, formats = "data,png";
+  // Unset flags keep the config's values: the sentinels mean "unset" and are hidden from --help.
   int steps1 = 0, steps2 = -1, steps = 0;
   double cfg = std::nan("");
   bool no_finetune = false;
   std::int64_t strands = 20000;
-  app.add_option("--input,-i", input, "Hairstyle to edit: a hair file (.data/.hair/.ply/.obj/.bin) or a haar_sample *_latent.safetensors")->required();
+  app.add_option("--input,-i", input, "Hairstyle to edit: a hair file (.data/.hair/.ply/.obj/.bin) or a haar_sample *_latent.safetensors")
+      ->required();
   app.add_option("--prompt,-p", prompt, "Target prompt, e.g. \"short hair\"")->required();
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--config", config_path, "Edit defaults (YAML, `edit:` section)")->capture_default_str();
   app.add_option("--alphas", alphas, "Comma list of interpolation weights (default from the config: 0,0.25,0.5,0.75,1)");
-  app.add_option("--steps1", steps1, "Textual-inversion steps (config default 1500)")->check(CLI::PositiveNumber);
-  app.add_option("--steps2", steps2, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber);
+  app.add_option("--steps1", steps1, "Textual-inversion steps (config default 1500)")->check(CLI::PositiveNumber)->default_str("");
+  app.add_option("--steps2", steps2, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber)->default_str("");
   app.add_flag("--no-finetune", no_finetune, "Skip stage 2 (fine-tuning)");
-  app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000));
-  app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)");
+  app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000))->default_str("");
+  app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)")->default_str("");
   std::string sampler, start;
-  app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler; the reference: euler_a with --start noise)")->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));
+  app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler; the reference: euler_a with --start noise)")
+      ->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));
   app.add_option("--start", start,
                  "Shared start of the α walk: noise (fresh seeded noise, Imagic) | inversion (the input inverted along the ODE; needs "
                  "a deterministic sampler) (config default inversion)")
       ->check(CLI::IsMember({"noise", "inversion"}));
-  app.add_option("--strands", strands, "Dense strands per state (0 = guides only)")->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
+  app.add_option("--strands", strands, "Dense strands per state (0 = guides only)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
@@ -120,8 +125,8 @@ int main(int argc, char** argv) {
     });
     if (bar) bar->done();
 
-    const ScalpMap target = strands > 0 ? load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, strands), head_fingerprint(head))
-                                        : ScalpMap{};
+    const ScalpMap target =
+        strands > 0 ? load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, strands), head_fingerprint(head)) : ScalpMap{};
     fs::create_directories(out);
     const HeadLandmarks landmarks = head_landmarks(head);
     const HeadSdf sdf(head.mesh);
@@ -138,8 +143,9 @@ int main(int argc, char** argv) {
     report["sampler"] = to_string(o.sampling.sampler.sampler);
     report["inversion_loss"] = {r.inversion_loss_start, r.inversion_loss_end};
     report["finetune_loss"] = {r.finetune_loss_start, r.finetune_loss_end};
-    report["seconds"] = {{"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]},
-                         {"total", r.seconds[0] + r.seconds[1] + r.seconds[2]}};
+    report["embedding_shift"] = r.embedding_shift;
+    report["seconds"] = {
+        {"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]}, {"total", r.seconds[0] + r.seconds[1] + r.seconds[2]}};
     std::vector<Image> cells;
     std::vector<std::string> labels;
     RenderOptions ro;
@@ -152,21 +158,24 @@ int main(int argc, char** argv) {
       const DecodedHairstyle h = decode_hairstyle(model, r.latents[i], guides, target, uo, strands, &sdf);
       char name[32];
       std::snprintf(name, sizeof name, "alpha_%.2f", o.alphas[i]);
-      write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
-                            {{"prompt", prompt}, {"alpha", std::to_string(o.alphas[i])}});
+      write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts, {{"prompt", prompt}, {"alpha", std::to_string(o.alphas[i])}});
       const HairAttributes a = measure_attributes(h.guides, head, landmarks);
       report["states"].push_back({{"alpha", o.alphas[i]},
                                   {"latent_rms_to_input", masked_rms(r.latents[i], x_in)},
                                   {"latent_rms_to_previous", i ? masked_rms(r.latents[i], r.latents[i - 1]) : 0.0},
-                                  {"length", to_string(a.length)}, {"texture", to_string(a.texture)}, {"bangs", to_string(a.bangs)}});
+                                  {"length", to_string(a.length)},
+                                  {"texture", to_string(a.texture)},
+                                  {"bangs", to_string(a.bangs)}});
       cells.push_back(render_hair(h.guides, &head.mesh, ro));
       labels.push_back("alpha " + std::string(name + 6));
     }
     SheetOptions so;
     so.columns = static_cast<int>(cells.size());
     write_png(fs::path(out) / "strip.png", contact_sheet(cells, labels, so));
-    write_file_atomic(fs::path(out) / "edit.json", [&](std::ostream& s) { s << report.dump(2) << '\n'; }, false);
-    spdlog::info("inversion loss {:.4f} → {:.4f}; states in {} (strip.png, edit.json)", r.inversion_loss_start, r.inversion_loss_end, out);
+    write_file_atomic(
+        fs::path(out) / "edit.json", [&](std::ostream& s) { s << report.dump(2) << '\n'; }, false);
+    spdlog::info("inversion loss {:.4f} → {:.4f}, embedding moved {:.1f} %; states in {} (strip.png, edit.json)", r.inversion_loss_start,
+                 r.inversion_loss_end, 100 * r.embedding_shift, out);
     return 0;
   });
 }

@@ -6,6 +6,7 @@
 //     spread; ≫ 1 = off-manifold energy that decodes into kinks);
 //  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread,
 //     and with the null or another hairstyle's caption (how much the prompt informs the denoiser);
+//  5. SDEdit from the references at rising σ_start: from which noise level on the texture is lost;
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
 // per-texel Gaussian surrogate of each texture class decodes.
@@ -71,6 +72,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "Sampling steps")->capture_default_str();
   double cfg = 1.5;
   app.add_option("--cfg", cfg, "Guidance scale of the model samples")->capture_default_str();
+  bool resample_only = false;
+  app.add_flag("--resample-only", resample_only, "Run only the last section (re-sampling noised references)");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     const torch::Device device(device_name(select_device(common.device)));
@@ -105,135 +108,188 @@ int main(int argc, char** argv) {
       if (i < C) std::printf(" [%d] %.2e", i, var[i].item<double>());
     std::printf("\n\n");
 
+    torch::NoGradGuard no_grad;
     const auto measure = [&](const torch::Tensor& z) {
       Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
       return measure_hair(st, head, landmarks);
     };
-    {
-      AgreementTally tally;
-      std::map<std::string, std::vector<float>> by_texture;
-      const std::int64_t n = std::min<std::int64_t>(64, X.size(0));
-      for (std::int64_t r = 0; r < n; ++r) {
-        const auto& label = labels[static_cast<std::size_t>(r)];
-        if (!label) continue;
-        const AttributeMeasurement a = measure(X[r]);
-        tally.add(compare_attributes(*label, a.attributes));
-        by_texture[to_string(label->texture)].push_back(a.curvature);
-      }
-      std::printf("reference guide maps decoded, measured vs labelled (%d): length %.1f %% texture %.1f %% bangs %.1f %%\n", tally.count,
-                  100.0 * tally.length / tally.count, 100.0 * tally.texture / tally.count, 100.0 * tally.bangs / tally.count);
-      for (auto& [t, c] : by_texture) {
-        std::sort(c.begin(), c.end());
-        std::printf("  %-8s n=%zu curvature median %.1f [%.1f, %.1f]\n", t.c_str(), c.size(), c[c.size() / 2], c.front(), c.back());
-      }
-    }
-    {
-      // Share of the per-texel variance that the hairstyle's attributes explain (per-position group means).
-      std::vector<std::int64_t> tex, len;
-      for (const auto& a : labels) {
-        tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
-        len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
-      }
-      const auto residual = [&](const std::vector<std::int64_t>& key) {
-        torch::Tensor res = torch::zeros_like(X);
-        std::map<std::int64_t, std::vector<std::int64_t>> groups;
-        for (std::size_t r = 0; r < key.size(); ++r) groups[key[r]].push_back(static_cast<std::int64_t>(r));
-        for (auto& [k, idx] : groups) {
-          const torch::Tensor ix = torch::tensor(idx, torch::kLong);
-          const torch::Tensor g = X.index_select(0, ix);
-          res.index_copy_(0, ix, g - g.mean(0, true));
-        }
-        return texels(res).pow(2).mean().item<double>();
-      };
-      const double total = (texels(X) - texels(X).mean(0)).pow(2).mean().item<double>();
-      std::vector<std::int64_t> none(tex.size(), 0), both(tex.size());
-      for (std::size_t r = 0; r < tex.size(); ++r) both[r] = tex[r] * 100 + len[r];
-      std::printf("per-texel variance explained by position %.3f, +texture %.3f, +length %.3f, +both %.3f\n",
-                  1 - residual(none) / total, 1 - residual(tex) / total, 1 - residual(len) / total, 1 - residual(both) / total);
-    }
-    {
-      // A Gaussian surrogate per texture class: each texel drawn from N(class mean at that position,
-      // class residual covariance). What a denoiser that only learned first and second moments would
-      // sample; if it decodes much curlier than the class itself, per-texel non-Gaussian structure (the
-      // strand manifold) is what samples miss.
-      std::printf("Gaussian surrogate per texture class: decoded median curvature (1/m), class vs surrogate\n");
-      for (int t = 0; t < 4; ++t) {
-        std::vector<std::int64_t> idx;
-        for (std::size_t r = 0; r < labels.size(); ++r)
-          if (labels[r] && static_cast<int>(labels[r]->texture) == t) idx.push_back(static_cast<std::int64_t>(r));
-        if (idx.size() < 8) continue;
-        const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
-        const torch::Tensor mean = g.mean(0, true);
-        const torch::Tensor res = texels(g - mean);
-        const torch::Tensor L = torch::linalg_cholesky(res.t().mm(res) / static_cast<double>(res.size(0)) +
-                                                       1e-6 * torch::eye(C));
-        std::vector<float> real, fake;
-        torch::manual_seed(common.seed + static_cast<std::uint64_t>(t));
-        for (std::size_t k = 0; k < std::min<std::size_t>(6, idx.size()); ++k) {
-          real.push_back(measure(g[static_cast<std::int64_t>(k)]).curvature);
-          const torch::Tensor eps = torch::randn({P * P, C}).mm(L.t()).t().reshape({C, P, P});
-          fake.push_back(measure(mean[0] + eps).curvature);
-        }
-        std::sort(real.begin(), real.end());
-        std::sort(fake.begin(), fake.end());
-        std::printf("  %-8s %7.1f %7.1f\n", to_string(static_cast<Texture>(t)).c_str(), real[real.size() / 2], fake[fake.size() / 2]);
-      }
-    }
-    std::printf("decoded curvature (1/m) of reference maps with added noise (RMS per channel, normalised units)\n");
-    std::printf("%-10s %8s %8s %8s %8s\n", "hairstyle", "noise", "iso", "top16", "rest");
-    torch::manual_seed(common.seed);
-    for (int r = 0; r < std::min<int>(3, static_cast<int>(X.size(0))); ++r) {
-      for (double rms : {0.0, 0.05, 0.1, 0.2}) {
-        const float iso = measure(X[r] + rms * torch::randn_like(X[r])).curvature;
-        const float top = measure(X[r] + subspace_noise(s, 0, kTop, P, rms)).curvature;
-        const float rest = measure(X[r] + subspace_noise(s, kTop, static_cast<int>(C), P, rms)).curvature;
-        std::printf("%-10d %8.2f %8.1f %8.1f %8.1f\n", r, rms, iso, top, rest);
-      }
-    }
-
-    torch::NoGradGuard no_grad;
-    const std::vector<std::string> prompts = {"short straight hair", "long straight hair", "long curly hair", "medium wavy hair with bangs"};
-    std::vector<std::string> ps;
-    std::vector<std::uint64_t> ids;
-    for (int i = 0; i < samples; ++i) {
-      ps.push_back(prompts[static_cast<std::size_t>(i) % prompts.size()]);
-      ids.push_back(static_cast<std::uint64_t>(i));
-    }
     GenerateOptions g;
     g.steps = steps;
     g.seed = common.seed;
     g.cfg_scale = cfg;
-    const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, g).cpu();
-    const torch::Tensor pd = (texels(X) - s.mean).mm(s.vectors).pow(2).mean(0);
-    const torch::Tensor pz = (texels(z) - s.mean).mm(s.vectors).pow(2).mean(0);
-    std::printf("\nsample / data variance per principal direction (%d samples, %d steps):", samples, steps);
-    for (int i : {0, 1, 3, 7, 15, 31, 47, 63})
-      if (i < C) std::printf(" [%d] %.2f", i, (pz[i] / pd[i]).item<double>());
-    std::printf("\n");
-    for (int i = 0; i < samples; ++i) {
-      const AttributeMeasurement a = measure(z[i]);
-      std::printf("  %-30s curvature %5.1f  length %-9s texture %-8s bangs %s\n", ps[static_cast<std::size_t>(i)].c_str(), a.curvature,
-                  to_string(a.attributes.length).c_str(), to_string(a.attributes.texture).c_str(), to_string(a.attributes.bangs).c_str());
+    if (!resample_only) {
+      {
+        AgreementTally tally;
+        std::map<std::string, std::vector<float>> by_texture;
+        const std::int64_t n = std::min<std::int64_t>(64, X.size(0));
+        for (std::int64_t r = 0; r < n; ++r) {
+          const auto& label = labels[static_cast<std::size_t>(r)];
+          if (!label) continue;
+          const AttributeMeasurement a = measure(X[r]);
+          tally.add(compare_attributes(*label, a.attributes));
+          by_texture[to_string(label->texture)].push_back(a.curvature);
+        }
+        std::printf("reference guide maps decoded, measured vs labelled (%d): length %.1f %% texture %.1f %% bangs %.1f %%\n", tally.count,
+                    100.0 * tally.length / tally.count, 100.0 * tally.texture / tally.count, 100.0 * tally.bangs / tally.count);
+        for (auto& [t, c] : by_texture) {
+          std::sort(c.begin(), c.end());
+          std::printf("  %-8s n=%zu curvature median %.1f [%.1f, %.1f]\n", t.c_str(), c.size(), c[c.size() / 2], c.front(), c.back());
+        }
+      }
+      {
+        // Share of the per-texel variance that the hairstyle's attributes explain (per-position group means).
+        std::vector<std::int64_t> tex, len;
+        for (const auto& a : labels) {
+          tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
+          len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
+        }
+        const auto residual = [&](const std::vector<std::int64_t>& key) {
+          torch::Tensor res = torch::zeros_like(X);
+          std::map<std::int64_t, std::vector<std::int64_t>> groups;
+          for (std::size_t r = 0; r < key.size(); ++r) groups[key[r]].push_back(static_cast<std::int64_t>(r));
+          for (auto& [k, idx] : groups) {
+            const torch::Tensor ix = torch::tensor(idx, torch::kLong);
+            const torch::Tensor g = X.index_select(0, ix);
+            res.index_copy_(0, ix, g - g.mean(0, true));
+          }
+          return texels(res).pow(2).mean().item<double>();
+        };
+        const double total = (texels(X) - texels(X).mean(0)).pow(2).mean().item<double>();
+        std::vector<std::int64_t> none(tex.size(), 0), both(tex.size());
+        for (std::size_t r = 0; r < tex.size(); ++r) both[r] = tex[r] * 100 + len[r];
+        std::printf("per-texel variance explained by position %.3f, +texture %.3f, +length %.3f, +both %.3f\n", 1 - residual(none) / total,
+                    1 - residual(tex) / total, 1 - residual(len) / total, 1 - residual(both) / total);
+      }
+      {
+        // A Gaussian surrogate per texture class: each texel drawn from N(class mean at that position,
+        // class residual covariance). What a denoiser that only learned first and second moments would
+        // sample; if it decodes much curlier than the class itself, per-texel non-Gaussian structure (the
+        // strand manifold) is what samples miss.
+        std::printf("Gaussian surrogate per texture class: decoded median curvature (1/m), class vs surrogate\n");
+        for (int t = 0; t < 4; ++t) {
+          std::vector<std::int64_t> idx;
+          for (std::size_t r = 0; r < labels.size(); ++r)
+            if (labels[r] && static_cast<int>(labels[r]->texture) == t) idx.push_back(static_cast<std::int64_t>(r));
+          if (idx.size() < 8) continue;
+          const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
+          const torch::Tensor mean = g.mean(0, true);
+          const torch::Tensor res = texels(g - mean);
+          const torch::Tensor L = torch::linalg_cholesky(res.t().mm(res) / static_cast<double>(res.size(0)) + 1e-6 * torch::eye(C));
+          std::vector<float> real, fake;
+          torch::manual_seed(common.seed + static_cast<std::uint64_t>(t));
+          for (std::size_t k = 0; k < std::min<std::size_t>(6, idx.size()); ++k) {
+            real.push_back(measure(g[static_cast<std::int64_t>(k)]).curvature);
+            const torch::Tensor eps = torch::randn({P * P, C}).mm(L.t()).t().reshape({C, P, P});
+            fake.push_back(measure(mean[0] + eps).curvature);
+          }
+          std::sort(real.begin(), real.end());
+          std::sort(fake.begin(), fake.end());
+          std::printf("  %-8s %7.1f %7.1f\n", to_string(static_cast<Texture>(t)).c_str(), real[real.size() / 2], fake[fake.size() / 2]);
+        }
+      }
+      std::printf("decoded curvature (1/m) of reference maps with added noise (RMS per channel, normalised units)\n");
+      std::printf("%-10s %8s %8s %8s %8s\n", "hairstyle", "noise", "iso", "top16", "rest");
+      torch::manual_seed(common.seed);
+      for (int r = 0; r < std::min<int>(3, static_cast<int>(X.size(0))); ++r) {
+        for (double rms : {0.0, 0.05, 0.1, 0.2}) {
+          const float iso = measure(X[r] + rms * torch::randn_like(X[r])).curvature;
+          const float top = measure(X[r] + subspace_noise(s, 0, kTop, P, rms)).curvature;
+          const float rest = measure(X[r] + subspace_noise(s, kTop, static_cast<int>(C), P, rms)).curvature;
+          std::printf("%-10d %8.2f %8.1f %8.1f %8.1f\n", r, rms, iso, top, rest);
+        }
+      }
+
+      const std::vector<std::string> prompts = {"short straight hair", "long straight hair", "long curly hair", "medium wavy hair with bangs"};
+      std::vector<std::string> ps;
+      std::vector<std::uint64_t> ids;
+      for (int i = 0; i < samples; ++i) {
+        ps.push_back(prompts[static_cast<std::size_t>(i) % prompts.size()]);
+        ids.push_back(static_cast<std::uint64_t>(i));
+      }
+      const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, g).cpu();
+      const torch::Tensor pd = (texels(X) - s.mean).mm(s.vectors).pow(2).mean(0);
+      const torch::Tensor pz = (texels(z) - s.mean).mm(s.vectors).pow(2).mean(0);
+      std::printf("\nsample / data variance per principal direction (%d samples, %d steps):", samples, steps);
+      for (int i : {0, 1, 3, 7, 15, 31, 47, 63})
+        if (i < C) std::printf(" [%d] %.2f", i, (pz[i] / pd[i]).item<double>());
+      std::printf("\n");
+      for (int i = 0; i < samples; ++i) {
+        const AttributeMeasurement a = measure(z[i]);
+        std::printf("  %-30s curvature %5.1f  length %-9s texture %-8s bangs %s\n", ps[static_cast<std::size_t>(i)].c_str(), a.curvature,
+                    to_string(a.attributes.length).c_str(), to_string(a.attributes.texture).c_str(), to_string(a.attributes.bangs).c_str());
+      }
+
+      std::printf("\ndenoiser error RMS per direction group (16 reference maps, their first caption)\n");
+      const std::int64_t n = std::min<std::int64_t>(16, X.size(0));
+      const torch::Tensor x0 = X.slice(0, 0, n).to(device);
+      const TextCondition cond = model.encode(std::vector<std::string>(captions.begin(), captions.begin() + n));
+      const TextCondition null = null_condition(n, cond.dim(), device);
+      const TextCondition other = select_rows(cond, torch::arange(1, n + 1, torch::kLong).remainder(n).to(device));
+      std::printf("%8s %10s %10s %10s %10s %10s %10s\n", "sigma", "err top16", "err rest", "std top16", "std rest", "err null", "err wrong");
+      for (double sigma : {0.02, 0.1, 0.5, 2.0, 8.0}) {
+        const torch::Tensor xn = x0 + sigma * torch::randn_like(x0);
+        const torch::Tensor sig = torch::full({n}, sigma, x0.options());
+        const auto err = [&](const TextCondition& c) { return texels((model.net()->denoise(xn, sig, c) - x0).cpu()).mm(s.vectors).pow(2).mean(0); };
+        const torch::Tensor e = err(cond);
+        std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
+                    e.slice(0, kTop).mean().sqrt().item<double>(), pd.slice(0, 0, kTop).mean().sqrt().item<double>(),
+                    pd.slice(0, kTop).mean().sqrt().item<double>(), err(null).mean().sqrt().item<double>(), err(other).mean().sqrt().item<double>());
+      }
     }
 
-    std::printf("\ndenoiser error RMS per direction group (16 reference maps, their first caption)\n");
-    const std::int64_t n = std::min<std::int64_t>(16, X.size(0));
-    const torch::Tensor x0 = X.slice(0, 0, n).to(device);
-    const TextCondition cond = model.encode(std::vector<std::string>(captions.begin(), captions.begin() + n));
-    const TextCondition null = null_condition(n, cond.dim(), device);
-    const TextCondition other = select_rows(cond, torch::arange(1, n + 1, torch::kLong).remainder(n).to(device));
-    std::printf("%8s %10s %10s %10s %10s %10s %10s\n", "sigma", "err top16", "err rest", "std top16", "std rest", "err null", "err wrong");
-    for (double sigma : {0.02, 0.1, 0.5, 2.0, 8.0}) {
-      const torch::Tensor xn = x0 + sigma * torch::randn_like(x0);
-      const torch::Tensor sig = torch::full({n}, sigma, x0.options());
-      const auto err = [&](const TextCondition& c) {
-        return texels((model.net()->denoise(xn, sig, c) - x0).cpu()).mm(s.vectors).pow(2).mean(0);
-      };
-      const torch::Tensor e = err(cond);
-      std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
-                  e.slice(0, kTop).mean().sqrt().item<double>(), pd.slice(0, 0, kTop).mean().sqrt().item<double>(),
-                  pd.slice(0, kTop).mean().sqrt().item<double>(), err(null).mean().sqrt().item<double>(),
-                  err(other).mean().sqrt().item<double>());
+    {
+      // SDEdit from the references: noise each one to σ_start and let the model bring it back down with
+      // its own caption (deterministic Euler). The lowest σ_start at which the texture is lost tells
+      // whether the failure is fine per-strand denoising (lost already from small σ) or the prompt's
+      // hold on the global draw (kept from small σ, lost only from large σ). "Only noised" decodes the
+      // start itself: what the model should improve on.
+      std::vector<std::int64_t> rows;
+      std::map<int, int> per_class;
+      for (std::size_t r = 0; r < labels.size(); ++r)
+        if (labels[r] && per_class[static_cast<int>(labels[r]->texture)]++ < 6) rows.push_back(static_cast<std::int64_t>(r));
+      const torch::Tensor xs = X.index_select(0, torch::tensor(rows, torch::kLong)).to(device);
+      std::vector<std::string> caps;
+      for (std::int64_t r : rows) caps.push_back(captions[static_cast<std::size_t>(r)]);
+      const TextCondition c = model.encode(caps);
+      const torch::Tensor m = mask.to(torch::kFloat);
+      std::printf(
+          "\nre-sampled from the references noised to sigma_start (%zu maps, %d Euler steps, CFG %.1f): texture kept, latent RMS to\n"
+          "the reference, median curvature (1/m) per class\n",
+          rows.size(), steps, cfg);
+      std::printf("%12s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "rms", "straight",
+                  "wavy", "curly", "kinky");
+      for (double sigma : {0.1, 0.5, 2.0, 8.0, 80.0}) {
+        GenerateOptions o = g;
+        o.sampler.sampler = Sampler::Euler;
+        o.sigma_max = sigma;
+        o.sigma_min = std::min(o.sigma_min, sigma / 10);
+        torch::manual_seed(common.seed);
+        const torch::Tensor start = xs + sigma * torch::randn_like(xs);
+        const torch::Tensor out = sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu();
+        int kept = 0;
+        std::map<int, std::vector<float>> curv, noised;
+        for (std::size_t i = 0; i < rows.size(); ++i) {
+          const auto row = static_cast<std::int64_t>(i);
+          const AttributeMeasurement a = measure(out[row]);
+          const HairAttributes& want = *labels[static_cast<std::size_t>(rows[i])];
+          kept += a.attributes.texture == want.texture;
+          curv[static_cast<int>(want.texture)].push_back(a.curvature);
+          if (sigma <= 2) noised[static_cast<int>(want.texture)].push_back(measure(start[row].cpu()).curvature);
+        }
+        const double rms = ((out - xs.cpu()).pow(2) * m).sum().div(m.sum() * out.size(0) * C).sqrt().item<double>();
+        std::printf("%12.1f %7.1f%% %8.3f |            ", sigma, 100.0 * kept / static_cast<double>(rows.size()), rms);
+        for (auto* table : {&curv, &noised}) {
+          for (int t = 0; t < 4; ++t) {
+            auto& v = (*table)[t];
+            std::sort(v.begin(), v.end());
+            if (v.empty())
+              std::printf(" %8s", "-");
+            else
+              std::printf(" %8.1f", v[v.size() / 2]);
+          }
+          std::printf(table == &curv ? " |" : "\n");
+        }
+      }
     }
     return 0;
   });

@@ -1,8 +1,8 @@
 # haar_edit defaults (Imagic-style editing; haar-python-reference §7.2). Flags override them.
 # Every key: docs/config.md#edit
 edit:
-  steps1: 1500          # stage 1, textual inversion (Adam)
-  lr1: 1.0e-3
+  steps1: 300           # stage 1, textual inversion (Adam); the reference: 1500 at lr 1e-3
+  lr1: 5.0e-2           # at 1e-3 the embedding moves too little for α to matter (docs/eval/report.md#editing)
   steps2: 600           # stage 2, fine-tuning a copy of the denoiser (AdamW); 0 = skip
   lr2: 1.0e-4
   finetune: true
@@ -10,6 +10,7 @@ edit:
   beta2: 0.999
   eps: 1.0e-6
   weight_decay: 1.0e-3
+  finetune_ema: 0.9997  # stage 3 samples an EMA of the fine-tuned weights, as the reference's EMA does; 0 = the weights themselves
   alphas: [0.0, 0.25, 0.5, 0.75, 1.0]
   sampling:
     steps: 50

@@ -220,12 +220,31 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   REQUIRE(r.latents.size() == 3);
   CHECK(r.latents[0].sizes() == torch::IntArrayRef({16, 8, 8}));
   CHECK(std::isfinite(r.inversion_loss_end));
+  // Stage 1 moved the embedding, by no more than Adam's step bound allows (≈ lr per element and step).
+  CHECK(r.embedding_shift > 0);
+  CHECK(r.embedding_shift < 0.05);
   // Same seed, same edit.
   const haar::EditResult again = haar::edit_latents(model, input, "short hair", o);
   for (std::size_t i = 0; i < r.latents.size(); ++i) CHECK(torch::allclose(r.latents[i], again.latents[i]));
   // Neither the weights in memory nor the file changed.
   for (const auto& [k, v] : haar::named_state(*model.net())) CHECK(torch::equal(v, snapshot.at(k)));
   CHECK(haar::testing::read_text(weights) == before);
+
+  // Sampling with an EMA of the fine-tuned weights: a decay near 1 keeps the model's own weights (the
+  // walk of --no-finetune), a decay of 0 is the fine-tuned weights themselves.
+  haar::EditOptions held = o;
+  held.finetune_ema = 1 - 1e-7;
+  haar::EditOptions plain = o;
+  plain.finetune = false;
+  haar::EditOptions last = o;
+  last.finetune_ema = 1e-9;
+  const haar::EditResult r_held = haar::edit_latents(model, input, "short hair", held);
+  const haar::EditResult r_plain = haar::edit_latents(model, input, "short hair", plain);
+  const haar::EditResult r_last = haar::edit_latents(model, input, "short hair", last);
+  CHECK(r_held.finetune_loss_end == r.finetune_loss_end);  // the same fine-tuning ran
+  CHECK(torch::allclose(r_held.latents[2], r_plain.latents[2], 1e-4, 1e-4));
+  CHECK(!torch::allclose(r.latents[2], r_plain.latents[2], 1e-4, 1e-4));
+  CHECK(torch::allclose(r_last.latents[2], r.latents[2], 1e-4, 1e-4));
 
   // Starting from the inverted input with a deterministic sampler: reproducible, α = 0 lands much closer
   // to the input than a walk from fresh noise with the same sampler; the ancestral sampler is refused.

@@ -75,6 +75,9 @@ TEST_CASE("configs/edit.yaml is accepted by haar_edit's reader and its checks", 
   CHECK_NOTHROW(cfg.finish());
   CHECK_NOTHROW(haar::check_edit_options(o));
   CHECK(o.start_from_inversion);
-  CHECK(o.steps1 == 1500);
+  // The values docs/config.md and the editing report quote.
+  CHECK(o.steps1 == 300);
+  CHECK(o.lr1 == 5e-2);
   CHECK(o.steps2 == 600);
+  CHECK(o.finetune_ema == 0.9997);
 }

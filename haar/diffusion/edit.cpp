@@ -57,6 +57,7 @@ EditOptions read_edit_options(ConfigReader c) {
   o.beta2 = c.get_in_range("beta2", o.beta2, 0.0, 1.0);
   o.eps = c.get_in_range("eps", o.eps, 0.0, 1.0);
   o.weight_decay = c.get_in_range("weight_decay", o.weight_decay, 0.0, 10.0);
+  o.finetune_ema = c.get_in_range("finetune_ema", o.finetune_ema, 0.0, 0.999999);
   o.alphas = c.get<std::vector<double>>("alphas", o.alphas);
   if (o.alphas.empty()) c.fail("alphas", "give at least one interpolation weight, e.g. [0, 0.5, 1]");
   ConfigReader s = c.section("sampling");
@@ -113,6 +114,11 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
   }
   const TextCondition optimised{e_opt.detach(), target.mask};
+  {
+    const torch::Tensor tokens = target.mask.unsqueeze(-1).to(torch::kFloat);
+    result.embedding_shift = ((optimised.context - target.context) * tokens).norm().item<double>() /
+                             std::max((target.context * tokens).norm().item<double>(), 1e-12);
+  }
   lap(0);
 
   // Stage 2: fine-tune the copy with e_opt fixed.
@@ -120,6 +126,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     for (auto& p : net->parameters()) p.requires_grad_(true);
     net->train();
     torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
+    HaarDiffusion ema = o.finetune_ema > 0 ? copy_network(*net, device) : nullptr;
     std::vector<double> curve;
     for (int k = 0; k < o.steps2; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/finetune", static_cast<std::uint64_t>(k)));
@@ -127,10 +134,12 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
       const torch::Tensor loss = input_loss(*net, x0, mask, optimised);
       loss.backward();
       opt.step();
+      if (ema) ema_update(*ema, *net, o.finetune_ema);
       curve.push_back(loss.item<double>());
       if (progress) progress(2, k + 1, o.steps2);
     }
     std::tie(result.finetune_loss_start, result.finetune_loss_end) = ends(curve);
+    if (ema) net = ema;
     net->eval();
   }
   lap(1);

@@ -29,6 +29,10 @@ struct EditOptions {
   double lr2 = 1e-4;
   bool finetune = true;
   double beta1 = 0.95, beta2 = 0.999, eps = 1e-6, weight_decay = 1e-3;
+  // Stage 3 samples with an EMA of the fine-tuned weights, started at the model's, when > 0; 0 samples
+  // with the fine-tuned weights. The reference continues its checkpoint's EMA warm-up (≈ 0.9997 after
+  // ~200k steps), so its sampled weights move only ≈ 16 % of the way in 600 steps.
+  double finetune_ema = 0;
   std::vector<double> alphas = {0.0, 0.25, 0.5, 0.75, 1.0};
   bool start_from_inversion = false;  // sampling.start: noise (false) | inversion (true)
   GenerateOptions sampling;  // seed, steps, cfg, sampler of stage 3; seed also drives stages 1–2
@@ -44,6 +48,9 @@ struct EditResult {
   std::vector<torch::Tensor> latents;  // per α: normalised guide latents [C, P, P]
   double inversion_loss_start = 0, inversion_loss_end = 0;  // mean training loss, first / last 10 % of stage 1
   double finetune_loss_start = 0, finetune_loss_end = 0;
+  // ‖e_opt − e_tgt‖ / ‖e_tgt‖ over the prompt's tokens: near 0 means stage 1 left the target prompt
+  // in place, so the α walk interpolates between two almost equal conditions.
+  double embedding_shift = 0;
   double seconds[3] = {0, 0, 0};  // wall time of inversion, fine-tuning, sampling the α walk
 };
 

@@ -25,4 +25,14 @@ void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::st
   for (auto& b : m.named_buffers(true)) copy(b.key(), b.value());
 }
 
+void ema_update(torch::nn::Module& ema, torch::nn::Module& model, double decay) {
+  torch::NoGradGuard no_grad;
+  auto src = model.parameters(true);
+  auto dst = ema.parameters(true);
+  for (std::size_t i = 0; i < src.size(); ++i) dst[i].lerp_(src[i], 1.0 - decay);
+  auto sb = model.buffers(true);
+  auto db = ema.buffers(true);
+  for (std::size_t i = 0; i < sb.size(); ++i) db[i].copy_(sb[i]);
+}
+
 }  // namespace haar

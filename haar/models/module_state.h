@@ -17,4 +17,8 @@ TensorMap named_state(torch::nn::Module& m, const std::string& prefix = "");
 // mismatch throws IoError naming `file` and the tensor (the model was configured differently).
 void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const std::filesystem::path& file);
 
+// One exponential-moving-average step, θ_ema ← θ_ema + (1 − decay)(θ − θ_ema), over the parameters of
+// two identically built modules; buffers are copied.
+void ema_update(torch::nn::Module& ema, torch::nn::Module& model, double decay);
+
 }  // namespace haar

@@ -211,17 +211,7 @@ bool Trainer::resume() {
   return true;
 }
 
-void Trainer::update_ema() {
-  const double decay = ema_warmup_decay(ema_updates_++, config_.ema);
-  torch::NoGradGuard no_grad;
-  auto src = model_->parameters(true);
-  auto dst = ema_->parameters(true);
-  // θ_ema ← θ_ema + (1 − decay)(θ − θ_ema)
-  for (std::size_t i = 0; i < src.size(); ++i) dst[i].lerp_(src[i], 1.0 - decay);
-  auto sb = model_->buffers(true);
-  auto db = ema_->buffers(true);
-  for (std::size_t i = 0; i < sb.size(); ++i) db[i].copy_(sb[i]);
-}
+void Trainer::update_ema() { ema_update(*ema_, *model_, ema_warmup_decay(ema_updates_++, config_.ema)); }
 
 void Trainer::optimizer_step(const LossFn& loss, std::map<std::string, double>& logged) {
   torch::manual_seed(derive_seed(config_.seed, "train/step", static_cast<std::uint64_t>(step_)));
