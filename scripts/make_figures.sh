@@ -19,12 +19,12 @@ build/haar_sample --model "$M" "${args[@]}" --seed 1 --strands 30000 --formats p
 build/haar_sample --model "$M" -p "long straight hair" --seed 3 --strands 0 --formats data -o "$OUT/edit_input"
 build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 -o "$OUT/edit"
 build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 --no-finetune -o "$OUT/edit_noft"
-build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 --start noise --sampler euler_a -o "$OUT/edit_noise"
+build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 --config configs/edit_reference.yaml -o "$OUT/edit_noise"
 cp "$OUT/edit/strip.png" docs/images/edit_strip.png
 cp "$OUT/edit/edit.json" docs/eval/edit.json
 cp "$OUT/edit_noft/edit.json" docs/eval/edit_no_finetune.json
 cp "$OUT/edit_noise/edit.json" docs/eval/edit_from_noise.json
 
-build/haar_eval --model "$M" --data out/data/synth_train.h5 -o docs/eval
+build/haar_eval --model "$M" --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt -o docs/eval
 build/bench_pipeline --model "$M" --json docs/benchmarks.json --md out/bench/pipeline.md
 build/bench_unet | tee out/bench/unet.txt

@@ -81,3 +81,16 @@ TEST_CASE("configs/edit.yaml is accepted by haar_edit's reader and its checks", 
   CHECK(o.steps2 == 600);
   CHECK(o.finetune_ema == 0.9997);
 }
+
+TEST_CASE("configs/edit_reference.yaml holds the reference's editing settings", "[docs][edit]") {
+  haar::ConfigReader cfg = haar::ConfigReader::from_file(kSourceDir / "configs" / "edit_reference.yaml");
+  const haar::EditOptions o = haar::read_edit_options(cfg.section("edit", true));
+  CHECK_NOTHROW(cfg.finish());
+  CHECK_NOTHROW(haar::check_edit_options(o));
+  CHECK(!o.start_from_inversion);
+  CHECK(o.sampling.sampler.sampler == haar::Sampler::EulerAncestral);
+  CHECK(o.steps1 == 1500);
+  CHECK(o.lr1 == 1e-3);
+  CHECK(o.steps2 == 600);
+  CHECK(o.lr2 == 1e-4);
+}
