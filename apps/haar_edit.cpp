@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--config", config_path, "Edit defaults (YAML, `edit:` section)")->capture_default_str();
   app.add_option("--alphas", alphas, "Comma list of interpolation weights (default from the config: 0,0.25,0.5,0.75,1)");
-  app.add_option("--steps1", steps1, "Textual-inversion steps (config default 1500)")->check(CLI::PositiveNumber)->default_str("");
+  app.add_option("--steps1", steps1, "Textual-inversion steps (config default 300)")->check(CLI::PositiveNumber)->default_str("");
   app.add_option("--steps2", steps2, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber)->default_str("");
   app.add_flag("--no-finetune", no_finetune, "Skip stage 2 (fine-tuning)");
   app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000))->default_str("");
@@ -144,6 +144,15 @@ int main(int argc, char** argv) {
     report["inversion_loss"] = {r.inversion_loss_start, r.inversion_loss_end};
     report["finetune_loss"] = {r.finetune_loss_start, r.finetune_loss_end};
     report["embedding_shift"] = r.embedding_shift;
+    report["settings"] = {{"config", config_path},
+                          {"steps1", o.steps1},
+                          {"lr1", o.lr1},
+                          {"steps2", o.finetune ? o.steps2 : 0},
+                          {"lr2", o.lr2},
+                          {"finetune_ema", o.finetune_ema},
+                          {"steps", o.sampling.steps},
+                          {"cfg_scale", o.sampling.cfg_scale},
+                          {"seed", o.sampling.seed}};
     report["seconds"] = {
         {"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]}, {"total", r.seconds[0] + r.seconds[1] + r.seconds[2]}};
     std::vector<Image> cells;

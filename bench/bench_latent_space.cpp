@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
   double cfg = 1.5;
   app.add_option("--cfg", cfg, "Guidance scale of the model samples")->capture_default_str();
   bool resample_only = false;
-  app.add_flag("--resample-only", resample_only, "Run only the last section (re-sampling noised references)");
+  app.add_flag("--resample-only", resample_only, "After the principal spectrum, run only the last section (re-sampling noised references)");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     const torch::Device device(device_name(select_device(common.device)));
@@ -247,6 +247,10 @@ int main(int argc, char** argv) {
       std::map<int, int> per_class;
       for (std::size_t r = 0; r < labels.size(); ++r)
         if (labels[r] && per_class[static_cast<int>(labels[r]->texture)]++ < 6) rows.push_back(static_cast<std::int64_t>(r));
+      if (rows.empty()) {
+        std::printf("\nno labelled reference maps: re-sampling skipped\n");
+        return 0;
+      }
       const torch::Tensor xs = X.index_select(0, torch::tensor(rows, torch::kLong)).to(device);
       std::vector<std::string> caps;
       for (std::int64_t r : rows) caps.push_back(captions[static_cast<std::size_t>(r)]);
@@ -258,14 +262,16 @@ int main(int argc, char** argv) {
           rows.size(), steps, cfg);
       std::printf("%12s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "rms", "straight",
                   "wavy", "curly", "kinky");
-      for (double sigma : {0.1, 0.5, 2.0, 8.0, 80.0}) {
+      for (double sigma : {0.0, 0.1, 0.5, 2.0, 8.0, 80.0}) {
         GenerateOptions o = g;
         o.sampler.sampler = Sampler::Euler;
         o.sigma_max = sigma;
         o.sigma_min = std::min(o.sigma_min, sigma / 10);
         torch::manual_seed(common.seed);
         const torch::Tensor start = xs + sigma * torch::randn_like(xs);
-        const torch::Tensor out = sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu();
+        // σ_start = 0: the references themselves, the row the others are read against.
+        const torch::Tensor out =
+            sigma > 0 ? sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu() : xs.cpu();
         int kept = 0;
         std::map<int, std::vector<float>> curv, noised;
         for (std::size_t i = 0; i < rows.size(); ++i) {

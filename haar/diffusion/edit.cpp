@@ -76,8 +76,8 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   const DiffusionModelConfig& mc = model.config();
   const int P = mc.guide_resolution, C = mc.unet.in_channels;
   if (input.latents.dim() != 3 || input.latents.size(0) != C || input.latents.size(1) != P || input.latents.size(2) != P)
-    throw ShapeError("haar_edit: the input latent map is " + c10::str(input.latents.sizes()) + " but the model works on [" +
-                     std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "] (a map from another model?)");
+    throw ShapeError("haar_edit: the input latent map is " + c10::str(input.latents.sizes()) + " but the model works on [" + std::to_string(C) +
+                     ", " + std::to_string(P) + ", " + std::to_string(P) + "] (a map from another model?)");
   if (input.mask.sizes() != torch::IntArrayRef{P, P} || !input.mask.any().item<bool>())
     throw ShapeError("haar_edit: the input mask must be [" + std::to_string(P) + ", " + std::to_string(P) + "] with some texel set");
   const torch::Device device = model.device();
@@ -116,8 +116,8 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   const TextCondition optimised{e_opt.detach(), target.mask};
   {
     const torch::Tensor tokens = target.mask.unsqueeze(-1).to(torch::kFloat);
-    result.embedding_shift = ((optimised.context - target.context) * tokens).norm().item<double>() /
-                             std::max((target.context * tokens).norm().item<double>(), 1e-12);
+    result.embedding_shift =
+        ((optimised.context - target.context) * tokens).norm().item<double>() / std::max((target.context * tokens).norm().item<double>(), 1e-12);
   }
   lap(0);
 
@@ -127,6 +127,8 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     net->train();
     torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
     HaarDiffusion ema = o.finetune_ema > 0 ? copy_network(*net, device) : nullptr;
+    if (ema)
+      for (auto& p : ema->parameters()) p.requires_grad_(false);
     std::vector<double> curve;
     for (int k = 0; k < o.steps2; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/finetune", static_cast<std::uint64_t>(k)));
@@ -149,8 +151,8 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   std::vector<torch::Tensor> ctx;
   for (double a : o.alphas) ctx.push_back(target.context * a + optimised.context * (1 - a));
   const TextCondition walk{torch::cat(ctx), target.mask.repeat({states, 1})};
-  const torch::Tensor start = o.start_from_inversion ? invert_latents(*net, x0, optimised, o.sampling).expand({states, -1, -1, -1}).contiguous()
-                                                     : torch::Tensor();
+  const torch::Tensor start =
+      o.start_from_inversion ? invert_latents(*net, x0, optimised, o.sampling).expand({states, -1, -1, -1}).contiguous() : torch::Tensor();
   const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling, {}, start);
   for (std::int64_t i = 0; i < z.size(0); ++i) result.latents.push_back(z[i]);
   lap(2);

@@ -2,7 +2,8 @@
 // Imagic-style text editing of a hairstyle (haar-python-reference §7.2; Kawar et al. 2023):
 //   1. textual inversion: the target prompt's embedding e_tgt is optimised into e_opt so that the frozen
 //      denoiser reconstructs the input's latents under the training loss;
-//   2. (optional) fine-tuning: a copy of the denoiser is trained on the input with e_opt fixed;
+//   2. (optional) fine-tuning: a copy of the denoiser is trained on the input with e_opt fixed; stage 3
+//      then samples an EMA of the copy's weights (finetune_ema), as the reference samples its EMA model;
 //   3. sampling along c_α = α·e_tgt + (1 − α)·e_opt with shared noise: α = 0 gives the input back,
 //      α = 1 the edit. The shared start is either fresh seeded noise (Imagic, the reference) or the
 //      input inverted along the probability-flow ODE under e_opt (DDIM inversion), from which a

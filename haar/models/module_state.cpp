@@ -17,8 +17,8 @@ void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::st
     const auto it = tensors.find(prefix + name);
     if (it == tensors.end()) throw IoError(file.string() + ": missing tensor '" + prefix + name + "'");
     if (it->second.sizes() != target.sizes())
-      throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) +
-                    ", the model wants " + c10::str(target.sizes()) + " (was the config changed?)");
+      throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) + ", the model wants " +
+                    c10::str(target.sizes()) + " (was the config changed?)");
     target.copy_(it->second);
   };
   for (auto& p : m.named_parameters(true)) copy(p.key(), p.value());
@@ -27,12 +27,18 @@ void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::st
 
 void ema_update(torch::nn::Module& ema, torch::nn::Module& model, double decay) {
   torch::NoGradGuard no_grad;
-  auto src = model.parameters(true);
-  auto dst = ema.parameters(true);
-  for (std::size_t i = 0; i < src.size(); ++i) dst[i].lerp_(src[i], 1.0 - decay);
-  auto sb = model.buffers(true);
-  auto db = ema.buffers(true);
-  for (std::size_t i = 0; i < sb.size(); ++i) db[i].copy_(sb[i]);
+  const auto apply = [](const std::vector<torch::Tensor>& dst, const std::vector<torch::Tensor>& src, const auto& op) {
+    if (dst.size() != src.size())
+      throw ShapeError("ema_update: the EMA and the model hold different numbers of tensors (built from different configs?)");
+    for (std::size_t i = 0; i < src.size(); ++i) {
+      if (dst[i].sizes() != src[i].sizes())
+        throw ShapeError("ema_update: tensor " + std::to_string(i) + " is " + c10::str(dst[i].sizes()) + " in the EMA but " +
+                         c10::str(src[i].sizes()) + " in the model");
+      op(dst[i], src[i]);
+    }
+  };
+  apply(ema.parameters(true), model.parameters(true), [&](torch::Tensor d, const torch::Tensor& s) { d.lerp_(s, 1.0 - decay); });
+  apply(ema.buffers(true), model.buffers(true), [](torch::Tensor d, const torch::Tensor& s) { d.copy_(s); });
 }
 
 }  // namespace haar
