@@ -2,7 +2,7 @@
 # Regenerates the figures and reports of the README and docs/ from the shipped default model (run after
 # scripts/make_default_model.sh). Times are for a 2-core CPU.
 #   docs/images/prompts.png           eight prompts that differ in length, texture and bangs     ~1 min
-#   docs/images/edit_strip.png        haar_edit of a "long straight hair" sample → "short hair"   ~9 min
+#   docs/images/edit_strip.png        haar_edit of a "long straight hair" sample → "short hair"   ~4 min
 #   docs/eval/edit*.json              that edit's measurements: with and without fine-tuning, and from noise
 #   docs/eval/                        haar_eval report                                             ~7 min
 #   docs/benchmarks.json, out/bench/  bench_pipeline and bench_unet                               ~6 min

@@ -11,6 +11,7 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw
+    pooled_context: false
   text:
     encoder: transformer
     vocab: vocab.txt
