@@ -8,13 +8,14 @@
 #include <cmath>
 #include <cstdio>
 
+#include "bench_util.h"
 #include "haar/core/app.h"
 #include "haar/core/config.h"
 #include "haar/core/paths.h"
 #include "haar/core/runtime.h"
 #include "haar/models/module_state.h"
 #include "haar/models/unet.h"
-#include "bench_util.h"
+#include "op_profile.h"
 
 using namespace haar;
 using namespace haar::bench;
@@ -25,11 +26,12 @@ int main(int argc, char** argv) {
   add_common_options(app, common);
   std::vector<std::string> configs = {"cpu", "paper"};
   std::vector<int> batches = {1, 2};
-  int runs = 3, tokens = 8;
+  int runs = 3, tokens = 8, profile_top = 0;
   app.add_option("--configs", configs, "configs/diffusion/<name>.yaml presets")->capture_default_str();
   app.add_option("--batches", batches, "Batch sizes (2 = one CFG pair)")->capture_default_str();
   app.add_option("--runs", runs, "Timed runs (median, after a warm-up)")->capture_default_str();
   app.add_option("--tokens", tokens, "Context tokens")->capture_default_str();
+  app.add_option("--profile", profile_top, "After each row, the N operators with the most self time, fp32 and bf16 (0 = off)")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     const torch::Device device(device_name(select_device(common.device)));
@@ -38,8 +40,7 @@ int main(int argc, char** argv) {
     const double sd = 0.5, c_skip = sd * sd / (1 + sd * sd), c_out = sd / std::sqrt(1 + sd * sd);
     // "weights only": fp32 arithmetic with the bf16-rounded weights, the part of the error that no
     // fp32 accumulation or fp32 residual stream can remove.
-    std::printf("%-8s %6s %12s %12s %8s %12s %12s %14s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err",
-                "weights only");
+    std::printf("%-8s %6s %12s %12s %8s %12s %12s %14s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err", "weights only");
     for (const auto& name : configs) {
       ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / (name + ".yaml"));
       torch::manual_seed(0);
@@ -65,8 +66,22 @@ int main(int argc, char** argv) {
         const double rel_d = (c_out * (y16 - y32)).norm().item<double>() / d32.norm().item<double>();
         unet->set_precision(Precision::FP32);
         const double rel_w = (unet->forward(x, s, ctx) - y32).norm().item<double>() / y32.norm().item<double>();
-        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e %12.2e %14.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel,
-                    rel_d, rel_w);
+        std::printf("%-8s %6d %10.1fms %10.1fms %7.2fx %12.2e %12.2e %14.2e\n", name.c_str(), b, 1e3 * t32, 1e3 * t16, t32 / t16, rel, rel_d, rel_w);
+        if (profile_top > 0) {
+          for (Precision p : {Precision::FP32, Precision::BF16}) {
+            unet->set_precision(p);
+            unet->forward(x, s, ctx);  // packs the bf16 conv weights outside the profile
+            OpProfile prof;
+            const auto t0 = Clock::now();
+            for (int i = 0; i < runs; ++i) unet->forward(x, s, ctx);
+            const double wall = since(t0) / runs;
+            std::printf("\n%s, batch %d, %s: %.1f ms per forward (wall clock, profiled)\n", name.c_str(), b, p == Precision::BF16 ? "bf16" : "fp32",
+                        1e3 * wall);
+            prof.print(profile_top, runs);
+            std::printf("\n");
+          }
+          unet->set_precision(Precision::FP32);
+        }
       }
     }
     return 0;

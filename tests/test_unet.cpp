@@ -4,6 +4,7 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/models/norm32.h"
+#include "haar/models/packed_conv.h"
 #include "haar/models/unet.h"
 #include "test_util.h"
 #include "torch_test_util.h"
@@ -25,11 +26,11 @@ TEST_CASE("the paper U-Net has the reference's 859,866,624 parameters, part by p
   CHECK(count_parameters(*unet->out) == 185024);
   CHECK(count_parameters(*unet) == 859866624);
   const auto params = unet->named_parameters();
-  for (const char* key : {"input_blocks.0.0.weight", "input_blocks.1.0.in_layers.2.weight", "input_blocks.1.0.emb_layers.1.weight",
-                          "input_blocks.1.1.transformer_blocks.0.attn2.to_k.weight", "input_blocks.1.1.transformer_blocks.0.ff.net.0.proj.weight",
-                          "input_blocks.3.0.op.weight", "input_blocks.4.0.skip_connection.weight", "middle_block.1.proj_out.weight",
-                          "output_blocks.2.1.conv.weight", "output_blocks.5.2.conv.weight", "output_blocks.8.2.conv.weight",
-                          "out.2.weight", "time_embed.2.bias"}) {
+  for (const char* key :
+       {"input_blocks.0.0.weight", "input_blocks.1.0.in_layers.2.weight", "input_blocks.1.0.emb_layers.1.weight",
+        "input_blocks.1.1.transformer_blocks.0.attn2.to_k.weight", "input_blocks.1.1.transformer_blocks.0.ff.net.0.proj.weight",
+        "input_blocks.3.0.op.weight", "input_blocks.4.0.skip_connection.weight", "middle_block.1.proj_out.weight", "output_blocks.2.1.conv.weight",
+        "output_blocks.5.2.conv.weight", "output_blocks.8.2.conv.weight", "out.2.weight", "time_embed.2.bias"}) {
     INFO(key);
     CHECK(params.contains(key));
   }
@@ -197,4 +198,37 @@ TEST_CASE("bf16 inference: float32 output close to fp32, norms kept in fp32, nam
   unet->set_precision(haar::Precision::FP32);
   CHECK(unet->forward(x, s, ctx, mask).scalar_type() == torch::kFloat);
   CHECK_THROWS_AS(haar::precision_from_string("fp16"), haar::ConfigError);
+}
+
+TEST_CASE("packed convolutions equal dense ones, follow weight changes and stay out of autograd", "[unet]") {
+  torch::manual_seed(6);
+  for (auto [k, stride] : {std::pair{3, 1}, std::pair{3, 2}, std::pair{1, 1}}) {
+    for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
+      INFO("kernel " << k << " stride " << stride << " dtype " << dtype);
+      haar::PackedConv2d conv(16, 24, k, stride);
+      conv->to(dtype);
+      const torch::Tensor x = torch::randn({2, 16, 12, 12}).to(dtype);
+      torch::Tensor dense;
+      {
+        torch::NoGradGuard no_grad;
+        dense = conv->forward(x);
+        conv->set_packing(true);
+        const torch::Tensor packed = conv->forward(x);
+        CHECK(packed.scalar_type() == dtype);
+        CHECK(packed.sizes() == dense.sizes());
+        CHECK(torch::allclose(packed.to(torch::kFloat), dense.to(torch::kFloat), 1e-5, 1e-5));
+        conv->weight.mul_(-2.0);  // in place: the packed copy must be rebuilt
+        conv->bias.mul_(-2.0);
+        CHECK(torch::allclose(conv->forward(x).to(torch::kFloat), -2.0 * dense.to(torch::kFloat), 1e-5, 1e-5));
+        conv->weight.div_(-2.0);
+        conv->bias.div_(-2.0);
+      }
+      // With autograd recording the dense path runs, so gradients reach the weight.
+      const torch::Tensor y = conv->forward(x);
+      REQUIRE(y.requires_grad());
+      y.sum().backward();
+      CHECK(conv->weight.grad().defined());
+      CHECK(conv->named_parameters().keys() == std::vector<std::string>{"weight", "bias"});
+    }
+  }
 }

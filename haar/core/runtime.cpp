@@ -4,6 +4,10 @@
 
 #include <thread>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include "haar/core/error.h"
 
 namespace haar {
@@ -14,8 +18,7 @@ DeviceKind select_device(const std::string& spec) {
   if (spec == "cpu") return DeviceKind::Cpu;
   if (spec == "auto") return cuda_available() ? DeviceKind::Cuda : DeviceKind::Cpu;
   if (spec == "cuda" || spec.rfind("cuda:", 0) == 0) {
-    if (!cuda_available())
-      throw ConfigError("--device " + spec + ": CUDA is not available in this build/machine (use --device cpu or auto)");
+    if (!cuda_available()) throw ConfigError("--device " + spec + ": CUDA is not available in this build/machine (use --device cpu or auto)");
     return DeviceKind::Cuda;
   }
   throw ConfigError("--device: unknown device '" + spec + "' (use auto, cpu or cuda)");
@@ -34,13 +37,18 @@ int set_threads(int n) {
   return threads;
 }
 
+void keep_freed_memory() {
+#ifdef __GLIBC__
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, -1);  // -1 disables trimming (mallopt(3))
+#endif
+}
+
 void seed_everything(std::uint64_t seed) {
   torch::manual_seed(seed);
   if (torch::cuda::is_available()) torch::cuda::manual_seed_all(seed);
 }
 
-std::string torch_version() {
-  return TORCH_VERSION;
-}
+std::string torch_version() { return TORCH_VERSION; }
 
 }  // namespace haar

@@ -18,6 +18,13 @@ bool cuda_available();
 int set_threads(int n);
 int hardware_threads();
 
+// glibc serves every allocation above its mmap threshold (at most 32 MiB) with a fresh mmap and unmaps it
+// on free, so each large activation of a forward is page-faulted in again: in bench_unet that was about a
+// third of a bf16 paper-U-Net forward, spent in the kernel. This serves large blocks from the heap and
+// never trims it, so freed blocks stay mapped for the next forward, the way LibTorch's CUDA caching
+// allocator keeps GPU memory. The process keeps its peak footprint until exit. No-op off glibc.
+void keep_freed_memory();
+
 // Seeds LibTorch's CPU and CUDA generators. Library code should still derive explicit generators
 // (haar/core/rng.h) so results do not depend on call order.
 void seed_everything(std::uint64_t seed);

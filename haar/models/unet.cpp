@@ -2,6 +2,7 @@
 
 #include "haar/models/attention.h"
 #include "haar/models/norm32.h"
+#include "haar/models/packed_conv.h"
 
 #include <cmath>
 
@@ -17,9 +18,7 @@ namespace nn = torch::nn;
 
 GroupNorm32 group_norm(int channels, double eps = 1e-5) { return GroupNorm32(32, channels, eps); }
 
-nn::Conv2d conv(int in, int out, int k, int stride = 1) {
-  return nn::Conv2d(nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2));
-}
+PackedConv2d conv(int in, int out, int k, int stride = 1) { return PackedConv2d(in, out, k, stride); }
 
 template <class M>
 void zero_parameters(M& m) {
@@ -42,7 +41,7 @@ struct ResBlockImpl : nn::Module {
     return (skip ? skip->forward(x) : x) + out_layers->forward(h);
   }
   nn::Sequential in_layers{nullptr}, emb_layers{nullptr}, out_layers{nullptr};
-  nn::Conv2d skip{nullptr};
+  PackedConv2d skip{nullptr};
 };
 TORCH_MODULE(ResBlock);
 
@@ -84,7 +83,7 @@ struct SpatialTransformerImpl : nn::Module {
     return x + proj_out(h.transpose(1, 2).reshape({B, C, H, W}));
   }
   GroupNorm32 norm{nullptr};
-  nn::Conv2d proj_in{nullptr}, proj_out{nullptr};
+  PackedConv2d proj_in{nullptr}, proj_out{nullptr};
   nn::ModuleList transformer_blocks{nullptr};
 };
 TORCH_MODULE(SpatialTransformer);
@@ -92,7 +91,7 @@ TORCH_MODULE(SpatialTransformer);
 struct DownsampleImpl : nn::Module {
   explicit DownsampleImpl(int channels) { op = register_module("op", conv(channels, channels, 3, 2)); }
   torch::Tensor forward(const torch::Tensor& x) { return op(x); }
-  nn::Conv2d op{nullptr};
+  PackedConv2d op{nullptr};
 };
 TORCH_MODULE(Downsample);
 
@@ -101,7 +100,7 @@ struct UpsampleImpl : nn::Module {
   torch::Tensor forward(const torch::Tensor& x) {
     return conv_(torch::upsample_nearest2d(x, std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)}));
   }
-  nn::Conv2d conv_{nullptr};
+  PackedConv2d conv_{nullptr};
 };
 TORCH_MODULE(Upsample);
 
@@ -179,7 +178,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   std::vector<int> skips;
   {
     EmbedSequential first;
-    nn::Conv2d c = conv(o.in_channels, mc, 3);
+    PackedConv2d c = conv(o.in_channels, mc, 3);
     first->add(c.ptr(), [c](Ctx x, Ctx, Ctx, Ctx) mutable { return c->forward(x); });
     input_blocks->push_back(first);
     skips.push_back(mc);
@@ -229,7 +228,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
       output_blocks->push_back(block);
     }
   }
-  nn::Conv2d last = conv(mc, o.out_channels, 3);
+  PackedConv2d last = conv(mc, o.out_channels, 3);
   zero_parameters(last);
   out = register_module("out", nn::Sequential(group_norm(mc), nn::SiLU(), last));
 }
@@ -262,7 +261,11 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   return out->forward(h).to(torch::kFloat);
 }
 
-void UNetImpl::set_precision(Precision p) { cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat); }
+void UNetImpl::set_precision(Precision p) {
+  cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat);
+  // Only bf16 gains from packing everywhere; in fp32 it is faster at 8×8 but slower at 32×32.
+  set_conv_packing(*this, p == Precision::BF16);
+}
 
 Precision precision_from_string(const std::string& s) {
   if (s == "fp32") return Precision::FP32;

@@ -48,7 +48,8 @@ class EmbedSequentialImpl : public torch::nn::Module {
 TORCH_MODULE(EmbedSequential);
 
 // Inference precision: bf16 keeps weights and activations in bfloat16 with GroupNorm/LayerNorm and
-// softmax computed in float32 (norm32.h, attention.cpp). Training stays float32.
+// softmax computed in float32 (norm32.h, attention.cpp), and on CPU keeps the convolution weights
+// pre-packed for oneDNN (packed_conv.h). Training stays float32.
 enum class Precision { FP32, BF16 };
 Precision precision_from_string(const std::string& s);  // "fp32" | "bf16"; ConfigError otherwise
 
