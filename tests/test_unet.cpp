@@ -144,7 +144,7 @@ TEST_CASE("a checkpoint laid out like haar_diffusion.pth loads by name into the 
                     Catch::Contains("no 'model_ema'"));
 }
 
-TEST_CASE("GroupNorm32 and LayerNorm32 equal torch's norms in fp32 and keep bf16 inputs' dtype", "[unet]") {
+TEST_CASE("GroupNorm32 and LayerNorm32 equal torch's norms in fp32, keep bf16 inputs' dtype or the one set", "[unet]") {
   torch::manual_seed(2);
   haar::GroupNorm32 g(4, 8, 1e-5);
   torch::nn::GroupNorm ref(torch::nn::GroupNormOptions(4, 8).eps(1e-5));
@@ -158,6 +158,9 @@ TEST_CASE("GroupNorm32 and LayerNorm32 equal torch's norms in fp32 and keep bf16
   const torch::Tensor x = torch::randn({2, 8, 5, 5});
   CHECK(torch::allclose(g(x), ref(x), 1e-5, 1e-6));
   CHECK(g(x.to(torch::kBFloat16)).scalar_type() == torch::kBFloat16);
+  g->set_output_dtype(torch::kBFloat16);  // bf16 inference: float32 stream in, bf16 out
+  CHECK(g(x).scalar_type() == torch::kBFloat16);
+  CHECK(torch::allclose(g(x).to(torch::kFloat), ref(x), 1e-2, 1e-2));
   haar::LayerNorm32 l(8);
   torch::nn::LayerNorm lref(torch::nn::LayerNormOptions({8}));
   const torch::Tensor t = torch::randn({3, 4, 8});

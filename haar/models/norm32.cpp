@@ -8,7 +8,8 @@ GroupNorm32Impl::GroupNorm32Impl(int groups, int channels, double eps) : groups_
 }
 
 torch::Tensor GroupNorm32Impl::forward(const torch::Tensor& x) {
-  return torch::group_norm(x.to(torch::kFloat), groups_, weight.to(torch::kFloat), bias.to(torch::kFloat), eps_).to(x.scalar_type());
+  return torch::group_norm(x.to(torch::kFloat), groups_, weight.to(torch::kFloat), bias.to(torch::kFloat), eps_)
+      .to(output_dtype_.value_or(x.scalar_type()));
 }
 
 LayerNorm32Impl::LayerNorm32Impl(int dim, double eps) : eps_(eps) {
@@ -18,7 +19,7 @@ LayerNorm32Impl::LayerNorm32Impl(int dim, double eps) : eps_(eps) {
 
 torch::Tensor LayerNorm32Impl::forward(const torch::Tensor& x) {
   return torch::layer_norm(x.to(torch::kFloat), {weight.size(0)}, weight.to(torch::kFloat), bias.to(torch::kFloat), eps_)
-      .to(x.scalar_type());
+      .to(output_dtype_.value_or(x.scalar_type()));
 }
 
 void cast_keeping_norms_fp32(torch::nn::Module& module, torch::Dtype dtype) {
@@ -26,7 +27,14 @@ void cast_keeping_norms_fp32(torch::nn::Module& module, torch::Dtype dtype) {
   // touched (a round trip through bf16 would round them).
   torch::NoGradGuard no_grad;
   for (const auto& m : module.modules()) {
-    if (m->as<GroupNorm32Impl>() || m->as<LayerNorm32Impl>()) continue;
+    if (auto* g = m->as<GroupNorm32Impl>()) {
+      g->set_output_dtype(dtype);
+      continue;
+    }
+    if (auto* l = m->as<LayerNorm32Impl>()) {
+      l->set_output_dtype(dtype);
+      continue;
+    }
     for (auto& p : m->parameters(false)) p.set_data(p.data().to(dtype));
     for (auto& t : m->buffers(false))
       if (t.is_floating_point()) t.set_data(t.data().to(dtype));

@@ -11,9 +11,10 @@ void PackedConv2dImpl::set_packing(bool on) {
   packed_from_ = nullptr;
 }
 
-torch::Tensor PackedConv2dImpl::forward(const torch::Tensor& x) {
-  if (!packing_ || torch::GradMode::is_enabled() || !x.device().is_cpu() || x.scalar_type() != weight.scalar_type())
-    return torch::nn::Conv2dImpl::forward(x);
+torch::Tensor PackedConv2dImpl::forward(const torch::Tensor& input) {
+  // bf16 inference hands float32 residual-stream tensors to some convolutions (unet.cpp).
+  const torch::Tensor x = input.scalar_type() == weight.scalar_type() ? input : input.to(weight.scalar_type());
+  if (!packing_ || torch::GradMode::is_enabled() || !x.device().is_cpu()) return torch::nn::Conv2dImpl::forward(x);
   // Inference tensors carry no version counter; weights made under InferenceMode cannot change in place.
   const int64_t version = weight.is_inference() ? 0 : static_cast<int64_t>(weight._version());
   if (!packed_.defined() || packed_from_ != weight.data_ptr() || packed_version_ != version) {

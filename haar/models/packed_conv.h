@@ -11,6 +11,7 @@ namespace haar {
 class PackedConv2dImpl : public torch::nn::Conv2dImpl {
  public:
   PackedConv2dImpl(int in, int out, int kernel, int stride = 1);
+  // Input of another floating dtype is cast to the weight's; the output has the weight's dtype.
   torch::Tensor forward(const torch::Tensor& x);
   // Packing needs MKLDNN and CPU weights; elsewhere (CUDA, builds without oneDNN) this leaves it off.
   void set_packing(bool on);

@@ -1,15 +1,14 @@
 #include "haar/models/unet.h"
 
-#include "haar/models/attention.h"
-#include "haar/models/norm32.h"
-#include "haar/models/packed_conv.h"
-
 #include <cmath>
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/io/checkpoint_torch.h"
 #include "haar/io/torch_checkpoint.h"
+#include "haar/models/attention.h"
+#include "haar/models/norm32.h"
+#include "haar/models/packed_conv.h"
 
 namespace haar {
 namespace {
@@ -38,7 +37,8 @@ struct ResBlockImpl : nn::Module {
   }
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& emb) {
     torch::Tensor h = in_layers->forward(x) + emb_layers->forward(emb).unsqueeze(-1).unsqueeze(-1);
-    return (skip ? skip->forward(x) : x) + out_layers->forward(h);
+    // The sum stays in x's dtype: float32 for the residual stream of bf16 inference.
+    return (skip ? skip->forward(x).to(x.scalar_type()) : x) + out_layers->forward(h);
   }
   nn::Sequential in_layers{nullptr}, emb_layers{nullptr}, out_layers{nullptr};
   PackedConv2d skip{nullptr};
@@ -78,7 +78,8 @@ struct SpatialTransformerImpl : nn::Module {
   }
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& context, const torch::Tensor& mask) {
     const auto B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
-    torch::Tensor h = proj_in(norm(x)).flatten(2).transpose(1, 2);  // [B, H·W, C], h outer, w inner
+    // [B, H·W, C], h outer, w inner; in x's dtype, the transformer blocks' residual stream.
+    torch::Tensor h = proj_in(norm(x)).to(x.scalar_type()).flatten(2).transpose(1, 2);
     for (auto& block : *transformer_blocks) h = block->as<BasicTransformerBlock>()->forward(h, context, mask);
     return x + proj_out(h.transpose(1, 2).reshape({B, C, H, W}));
   }
@@ -97,9 +98,7 @@ TORCH_MODULE(Downsample);
 
 struct UpsampleImpl : nn::Module {
   explicit UpsampleImpl(int channels) { conv_ = register_module("conv", conv(channels, channels, 3)); }
-  torch::Tensor forward(const torch::Tensor& x) {
-    return conv_(torch::upsample_nearest2d(x, std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)}));
-  }
+  torch::Tensor forward(const torch::Tensor& x) { return conv_(torch::upsample_nearest2d(x, std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)})); }
   PackedConv2d conv_{nullptr};
 };
 TORCH_MODULE(Upsample);
@@ -125,14 +124,16 @@ void EmbedSequentialImpl::add(const std::shared_ptr<torch::nn::Module>& layer, C
 
 torch::Tensor EmbedSequentialImpl::forward(torch::Tensor x, const torch::Tensor& emb, const torch::Tensor& context,
                                            const torch::Tensor& context_mask) {
-  for (auto& call : calls_) x = call(x, emb, context, context_mask);
+  // Every layer's output returns to the stream's dtype (float32 in bf16 inference: only the layers' own
+  // activations are bf16, so rounding does not pile up along the skips and residual sums).
+  const auto stream = x.scalar_type();
+  for (auto& call : calls_) x = call(x, emb, context, context_mask).to(stream);
   return x;
 }
 
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim) {
   const int half = dim / 2;
-  const torch::Tensor freqs =
-      torch::exp(-std::log(10000.0) * torch::arange(half, sigma.options().dtype(torch::kFloat)) / static_cast<double>(half));
+  const torch::Tensor freqs = torch::exp(-std::log(10000.0) * torch::arange(half, sigma.options().dtype(torch::kFloat)) / static_cast<double>(half));
   const torch::Tensor args = sigma.to(torch::kFloat).unsqueeze(1) * freqs.unsqueeze(0);
   return torch::cat({torch::cos(args), torch::sin(args)}, 1);
 }
@@ -158,14 +159,14 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.pooled_context = c.get("pooled_context", o.pooled_context);
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
-    if (m < 1 || (m * o.model_channels) % 32) c.fail("channel_mult", "each model_channels × multiplier must be a positive multiple of 32 (GroupNorm)");
+    if (m < 1 || (m * o.model_channels) % 32)
+      c.fail("channel_mult", "each model_channels × multiplier must be a positive multiple of 32 (GroupNorm)");
   c.finish();
   return o;
 }
 
 UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
-  if (o.model_channels % 32 || o.model_channels % o.num_heads)
-    throw ConfigError("unet: model_channels must be a multiple of 32 and of num_heads");
+  if (o.model_channels % 32 || o.model_channels % o.num_heads) throw ConfigError("unet: model_channels must be a multiple of 32 and of num_heads");
   const int mc = o.model_channels, emb_dim = 4 * mc;
   time_embed = register_module("time_embed", nn::Sequential(nn::Linear(mc, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
   if (o.pooled_context)
@@ -233,22 +234,22 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   out = register_module("out", nn::Sequential(group_norm(mc), nn::SiLU(), last));
 }
 
-torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
-                                const torch::Tensor& context_mask) {
+torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask) {
   const int64_t factor = int64_t{1} << (options_.channel_mult.size() - 1);
   if (x.dim() != 4 || x.size(1) != options_.in_channels || x.size(2) % factor || x.size(3) % factor)
     throw ShapeError("unet: input " + c10::str(x.sizes()) + " must be [B, " + std::to_string(options_.in_channels) +
                      ", H, W] with H and W divisible by " + std::to_string(factor));
   if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.context_dim)
     throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.context_dim) + "]");
-  // Inputs arrive in float32 and are cast to the weights' dtype (bf16 inference); the output is float32.
+  // Inputs arrive in float32; the residual stream and the skips stay float32, and each layer computes in
+  // its weights' dtype (bf16 inference); the output is float32.
   const auto dtype = time_embed->parameters().front().scalar_type();
   const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
   torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
   const torch::Tensor ctx = context.to(dtype);
   if (label_emb) emb = emb + label_emb->forward(pooled_context(context, context_mask).to(dtype));
   std::vector<torch::Tensor> skips;
-  torch::Tensor h = x.to(dtype);
+  torch::Tensor h = x.to(torch::kFloat);
   for (auto& block : *input_blocks) {
     h = block->as<EmbedSequential>()->forward(h, emb, ctx, context_mask);
     skips.push_back(h);
