@@ -91,6 +91,7 @@ int main(int argc, char** argv) {
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     ConfigReader root = ConfigReader::from_file(config_path);
     EditOptions o = read_edit_options(root.section("edit", true));
     root.finish();

@@ -24,7 +24,9 @@ int main(int argc, char** argv) {
   app.add_option("--data", data, "Dataset (.h5) whose val split is the reference set")->required();
   app.add_option("--prompts", prompts_file, "Extra prompts to score (one per line)");
   app.add_option("-o,--out", out, "Report directory")->capture_default_str();
-  app.add_option("--reference", o.reference, "Held-out hairstyles compared (= generated samples)")->capture_default_str()->check(CLI::Range(2, 100000));
+  app.add_option("--reference", o.reference, "Held-out hairstyles compared (= generated samples)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 100000));
   app.add_option("--faithfulness-prompts", o.prompts, "Held-out-phrasing prompts")->capture_default_str()->check(CLI::Range(0, 100000));
   app.add_option("--per-prompt", o.per_prompt, "Samples per prompt (K)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--strands", o.dense_strands, "Dense strands per generated hairstyle")->capture_default_str()->check(CLI::Range(100, 262144));
@@ -36,6 +38,7 @@ int main(int argc, char** argv) {
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     o.sampling.sampler.sampler = sampler_from_string(sampler);
     o.sampling.seed = common.seed;
     if (!prompts_file.empty()) o.user_prompts = read_prompt_file(prompts_file);

@@ -59,9 +59,11 @@ int main(int argc, char** argv) {
   std::string precision = "fp32";
   add_precision_option(app, precision);
   auto* strands_opt = app.add_option("--strands", strands, "Dense strands per hairstyle (0 = guides only), up to 262144")
-      ->capture_default_str()->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
+                          ->capture_default_str()
+                          ->check(CLI::Range(std::int64_t{0}, std::int64_t{262144}));
   app.add_option("--resolution", resolution, "Dense scalp resolution R instead of --strands (all R×R on-scalp texels)")
-      ->check(CLI::Range(8, 1024))->excludes(strands_opt);
+      ->check(CLI::Range(8, 1024))
+      ->excludes(strands_opt);
   app.add_option("--upsample", upsample, "nearest | bilinear | mixed")->capture_default_str();
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
@@ -73,12 +75,14 @@ int main(int argc, char** argv) {
   app.add_option("--condition", condition, "Precomputed condition file (.safetensors) instead of a prompt");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     const std::vector<std::string> fmts = parse_output_formats(formats);
     SamplerOptions so;
     so.sampler = sampler_from_string(sampler);
     UpsampleOptions uo;
     uo.mode = upsample_mode_from_string(upsample);
-    if (!prompt_file.empty()) for (auto& p : read_prompt_file(prompt_file)) prompts.push_back(p);
+    if (!prompt_file.empty())
+      for (auto& p : read_prompt_file(prompt_file)) prompts.push_back(p);
     const int sources = !prompts.empty() + !interpolate.empty() + !condition.empty();
     if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
 
@@ -123,10 +127,10 @@ int main(int argc, char** argv) {
 
     // Everything that can fail cheaply fails before the sampling work.
     fs::create_directories(out);
-    const ScalpMap target = strands > 0 || resolution
-                                ? load_or_build_scalp_map(head.scalp, resolution ? resolution : resolution_for_strands(head.scalp, strands),
-                                                          head_fingerprint(head))
-                                : ScalpMap{};
+    const ScalpMap target =
+        strands > 0 || resolution
+            ? load_or_build_scalp_map(head.scalp, resolution ? resolution : resolution_for_strands(head.scalp, strands), head_fingerprint(head))
+            : ScalpMap{};
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;

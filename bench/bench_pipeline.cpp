@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "bench_util.h"
 #include "haar/core/app.h"
 #include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
@@ -23,7 +24,6 @@
 #include "haar/geometry/head_config.h"
 #include "haar/render/strand_renderer.h"
 #include "haar/text/tokenizer.h"
-#include "bench_util.h"
 
 namespace fs = std::filesystem;
 using namespace haar;
@@ -63,12 +63,13 @@ int main(int argc, char** argv) {
   app.add_option("--md", md_out, "Markdown table output")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     nlohmann::json j;
     utsname u{};
     uname(&u);
-    j["machine"] = {{"cpu", cpu_name()}, {"cores", hardware_threads()}, {"threads", torch::get_num_threads()}, {"device", device.str()},
-                    {"torch", torch_version()}, {"kernel", std::string(u.release)}};
+    j["machine"] = {{"cpu", cpu_name()},      {"cores", hardware_threads()}, {"threads", torch::get_num_threads()},
+                    {"device", device.str()}, {"torch", torch_version()},    {"kernel", std::string(u.release)}};
     std::vector<std::pair<std::string, double>> rows;  // (what, seconds)
 
     // U-Net forward, batch 2 (one CFG pair), 32×32 guides, in fp32 and bf16 (with the relative error of bf16).
@@ -120,9 +121,9 @@ int main(int argc, char** argv) {
       write_hairstyle_files("out/bench/e2e", dense, guide_strands, map, head, {"data", "png"}, {{"prompt", "bench"}});
       const double t_write = since(t1);
       const double total = since(t0);
-      j["haar_sample"] = {{"load_s", t_load}, {"text_s", t_text}, {"denoise_s", t_denoise}, {"guides_s", t_guides},
-                          {"upsample_decode_s", t_dense}, {"write_s", t_write}, {"total_s", total}, {"steps", steps},
-                          {"strands", dense.num_strands()}};
+      j["haar_sample"] = {
+          {"load_s", t_load},   {"text_s", t_text}, {"denoise_s", t_denoise}, {"guides_s", t_guides},          {"upsample_decode_s", t_dense},
+          {"write_s", t_write}, {"total_s", total}, {"steps", steps},         {"strands", dense.num_strands()}};
       rows.push_back({"haar_sample end to end (" + std::to_string(steps) + " steps, " + std::to_string(dense.num_strands()) + " strands)", total});
       rows.push_back({"  · load model + scalp maps", t_load});
       rows.push_back({"  · text encoding", t_text});
@@ -160,10 +161,11 @@ int main(int argc, char** argv) {
         tp = Clock::now();
         write_hairstyle_files("out/bench/e2e_paper", ph.dense, ph.guides, ph.map, head, {"data", "png"}, {{"prompt", "bench"}});
         const double p_write = since(tp), p_total = p_text + p_denoise + p_decode + p_write;
-        j["haar_sample_paper_bf16"] = {{"text_s", p_text}, {"denoise_s", p_denoise}, {"upsample_decode_s", p_decode}, {"write_s", p_write},
-                                       {"total_s", p_total}, {"steps", steps}, {"strands", ph.dense.num_strands()}};
+        j["haar_sample_paper_bf16"] = {{"text_s", p_text},   {"denoise_s", p_denoise}, {"upsample_decode_s", p_decode},    {"write_s", p_write},
+                                       {"total_s", p_total}, {"steps", steps},         {"strands", ph.dense.num_strands()}};
         rows.push_back({"haar_sample, paper config in bf16 (" + std::to_string(steps) + " steps, " + std::to_string(ph.dense.num_strands()) +
-                            " strands; excl. model load)", p_total});
+                            " strands; excl. model load)",
+                        p_total});
         rows.push_back({"  · denoising (CFG pair per step, bf16)", p_denoise});
         rows.push_back({"  · text + decoding + upsampling + writing", p_text + p_decode + p_write});
       }
@@ -172,28 +174,38 @@ int main(int argc, char** argv) {
       torch::InferenceMode guard;
       const torch::Tensor lat = torch::randn({100000, model.vae()->options().latent}, device);
       rows.push_back({"VAE decoding, 100k strands (batched 8192)", median_time(runs, [&] {
-                        for (std::int64_t s = 0; s < lat.size(0); s += 8192) model.vae()->decode(lat.slice(0, s, std::min<std::int64_t>(lat.size(0), s + 8192)));
+                        for (std::int64_t s = 0; s < lat.size(0); s += 8192)
+                          model.vae()->decode(lat.slice(0, s, std::min<std::int64_t>(lat.size(0), s + 8192)));
                       })});
       const torch::Tensor sim = torch::ones({guides.T, guides.T});
       rows.push_back({"upsampling latents to " + std::to_string(target.num_valid()) + " texels (mixed)",
                       median_time(runs, [&] { upsample_latent_map(map, sim, target, {}); })});
       RenderOptions ro;
-      rows.push_back({"render 1024², " + std::to_string(dense.num_strands()) + " strands", median_time(runs, [&] { render_hair(dense, &head.mesh, ro); })});
+      rows.push_back(
+          {"render 1024², " + std::to_string(dense.num_strands()) + " strands", median_time(runs, [&] { render_hair(dense, &head.mesh, ro); })});
       const SynthConfig sc = read_synth_config(ConfigReader::from_file(config_dir() / "data" / "synth.yaml").section("synth"));
       const Synthesizer synth(head, sc);
       int k = 0;
-      rows.push_back({"synthesis of one hairstyle", median_time(runs, [&] { synth.grow(synth.draw_attributes(1, static_cast<std::uint64_t>(k)), 1, static_cast<std::uint64_t>(k)); ++k; })});
+      rows.push_back({"synthesis of one hairstyle", median_time(runs, [&] {
+                        synth.grow(synth.draw_attributes(1, static_cast<std::uint64_t>(k)), 1, static_cast<std::uint64_t>(k));
+                        ++k;
+                      })});
     }
 
     for (const auto& [what, s] : rows) j["rows"].push_back({{"what", what}, {"seconds", s}});
     fs::create_directories(fs::path(json_out).parent_path());
-    write_file_atomic(json_out, [&](std::ostream& o) { o << j.dump(2) << '\n'; }, false);
-    write_file_atomic(md_out, [&](std::ostream& o) {
-      o << "Machine: " << j["machine"]["cpu"].get<std::string>() << ", " << j["machine"]["cores"].get<int>() << " cores, "
-        << j["machine"]["threads"].get<int>() << " LibTorch threads, device " << device.str() << ", LibTorch " << torch_version()
-        << ".\n\n| what | time |\n| --- | --- |\n";
-      for (const auto& [what, s] : rows) o << "| " << what << " | " << (s < 1 ? fmt::format("{:.1f} ms", 1000 * s) : fmt::format("{:.2f} s", s)) << " |\n";
-    }, false);
+    write_file_atomic(
+        json_out, [&](std::ostream& o) { o << j.dump(2) << '\n'; }, false);
+    write_file_atomic(
+        md_out,
+        [&](std::ostream& o) {
+          o << "Machine: " << j["machine"]["cpu"].get<std::string>() << ", " << j["machine"]["cores"].get<int>() << " cores, "
+            << j["machine"]["threads"].get<int>() << " LibTorch threads, device " << device.str() << ", LibTorch " << torch_version()
+            << ".\n\n| what | time |\n| --- | --- |\n";
+          for (const auto& [what, s] : rows)
+            o << "| " << what << " | " << (s < 1 ? fmt::format("{:.1f} ms", 1000 * s) : fmt::format("{:.2f} s", s)) << " |\n";
+        },
+        false);
     for (const auto& [what, s] : rows) std::printf("%-64s %10.4f s\n", what.c_str(), s);
     return 0;
   });

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   app.add_option("--profile", profile_top, "After each row, the N operators with the most self time, fp32 and bf16 (0 = off)")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     // Errors of the raw network output F and of the denoised D = c_skip·x + c_out·F (EDM, σ = 1, σ_d = 0.5),
     // what a sampling step consumes.

@@ -3,6 +3,8 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/models/attention.h"
+#include "haar/models/module_state.h"
 #include "haar/models/norm32.h"
 #include "haar/models/packed_conv.h"
 #include "haar/models/unet.h"
@@ -208,23 +210,32 @@ TEST_CASE("packed convolutions equal dense ones, follow weight changes and stay 
   for (auto [k, stride] : {std::pair{3, 1}, std::pair{3, 2}, std::pair{1, 1}}) {
     for (auto dtype : {torch::kFloat, torch::kBFloat16}) {
       INFO("kernel " << k << " stride " << stride << " dtype " << dtype);
+      // oneDNN may pick another kernel for the packed weight: bf16 results can differ in the last bit.
+      const double tol = dtype == torch::kFloat ? 1e-5 : 1e-2;
       haar::PackedConv2d conv(16, 24, k, stride);
       conv->to(dtype);
       const torch::Tensor x = torch::randn({2, 16, 12, 12}).to(dtype);
       torch::Tensor dense;
       {
         torch::NoGradGuard no_grad;
-        dense = conv->forward(x);
+        dense = conv->forward(x).to(torch::kFloat);
         conv->set_packing(true);
+        if (dtype == torch::kFloat) REQUIRE(conv->packing() == at::hasMKLDNN());
+        if (!conv->packing()) {
+          WARN("oneDNN cannot pack " << dtype << " convolutions on this CPU; the dense path stays");
+          continue;
+        }
         const torch::Tensor packed = conv->forward(x);
         CHECK(packed.scalar_type() == dtype);
         CHECK(packed.sizes() == dense.sizes());
-        CHECK(torch::allclose(packed.to(torch::kFloat), dense.to(torch::kFloat), 1e-5, 1e-5));
-        conv->weight.mul_(-2.0);  // in place: the packed copy must be rebuilt
+        CHECK(torch::allclose(packed.to(torch::kFloat), dense, tol, tol));
+        // In place (the version changes) and by set_data (the storage changes): the packed copy follows.
+        conv->weight.mul_(-2.0);
         conv->bias.mul_(-2.0);
-        CHECK(torch::allclose(conv->forward(x).to(torch::kFloat), -2.0 * dense.to(torch::kFloat), 1e-5, 1e-5));
-        conv->weight.div_(-2.0);
+        CHECK(torch::allclose(conv->forward(x).to(torch::kFloat), -2.0 * dense, 2 * tol, 2 * tol));
+        conv->weight.set_data(conv->weight.data() / -2.0);
         conv->bias.div_(-2.0);
+        CHECK(torch::allclose(conv->forward(x).to(torch::kFloat), dense, tol, tol));
       }
       // With autograd recording the dense path runs, so gradients reach the weight.
       const torch::Tensor y = conv->forward(x);
@@ -233,5 +244,59 @@ TEST_CASE("packed convolutions equal dense ones, follow weight changes and stay 
       CHECK(conv->weight.grad().defined());
       CHECK(conv->named_parameters().keys() == std::vector<std::string>{"weight", "bias"});
     }
+  }
+}
+
+TEST_CASE("bf16 U-Net: packing changes nothing but speed, and reloaded weights are used", "[unet]") {
+  torch::manual_seed(7);
+  haar::UNet unet(tiny());
+  haar::UNet other(tiny());
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : unet->parameters()) p.normal_(0.0, 0.05);
+    for (auto& p : other->parameters()) p.normal_(0.0, 0.05);
+  }
+  unet->eval();
+  const auto& o = unet->options();
+  const torch::Tensor x = torch::randn({2, o.in_channels, 8, 8}), s = torch::tensor({0.3f, 4.0f});
+  const torch::Tensor ctx = torch::randn({2, 3, o.context_dim});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor other32 = other->forward(x, s, ctx);
+  unet->set_precision(haar::Precision::BF16);
+  const torch::Tensor packed = unet->forward(x, s, ctx);
+  haar::set_conv_packing(*unet, false);
+  const torch::Tensor dense = unet->forward(x, s, ctx);
+  CHECK((packed - dense).norm().item<double>() <= 1e-2 * dense.norm().item<double>());
+  haar::set_conv_packing(*unet, true);
+  haar::restore_state(*unet, haar::named_state(*other), "", "<other weights>");  // copies into the bf16 parameters
+  const torch::Tensor reloaded = unet->forward(x, s, ctx);
+  const double rel = (reloaded - other32).norm().item<double>() / other32.norm().item<double>();
+  INFO("relative error to the reloaded weights' fp32 output " << rel);
+  CHECK(rel < 3e-2);
+}
+
+TEST_CASE("cross-attention equals softmax(QKᵀ/√d)·V per head, with masked keys left out", "[unet]") {
+  torch::manual_seed(8);
+  const int B = 2, N = 5, L = 4, C = 12, Cc = 6, heads = 3, d = C / heads;
+  haar::CrossAttention attn(C, Cc, heads);
+  const torch::Tensor x = torch::randn({B, N, C}), ctx = torch::randn({B, L, Cc});
+  const torch::Tensor mask = torch::tensor({true, true, true, true, true, false, true, false}).view({B, L});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor out = attn->forward(x, ctx, mask);
+  for (int b = 0; b < B; ++b) {
+    const torch::Tensor keep = mask[b].nonzero().flatten();
+    const torch::Tensor q = torch::matmul(x[b], attn->to_q->weight.t());
+    const torch::Tensor k = torch::matmul(ctx[b].index_select(0, keep), attn->to_k->weight.t());
+    const torch::Tensor v = torch::matmul(ctx[b].index_select(0, keep), attn->to_v->weight.t());
+    std::vector<torch::Tensor> per_head;
+    for (int h = 0; h < heads; ++h) {
+      const auto cols = torch::indexing::Slice(h * d, (h + 1) * d);
+      const torch::Tensor qh = q.index({torch::indexing::Slice(), cols}), kh = k.index({torch::indexing::Slice(), cols});
+      const torch::Tensor p = torch::softmax(torch::matmul(qh, kh.t()) / std::sqrt(static_cast<double>(d)), -1);
+      per_head.push_back(torch::matmul(p, v.index({torch::indexing::Slice(), cols})));
+    }
+    const torch::Tensor expected = attn->to_out->forward(torch::cat(per_head, 1));
+    INFO("batch row " << b);
+    CHECK(torch::allclose(out[b], expected, 1e-5, 1e-5));
   }
 }

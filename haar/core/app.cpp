@@ -38,7 +38,6 @@ void apply_common_options(const CommonOptions& o) {
   init_logging(o.log_level, o.log_file);
   const DeviceKind dev = select_device(o.device);
   const int threads = set_threads(o.threads);
-  keep_freed_memory();
   seed_everything(o.seed);
   spdlog::debug("LibTorch {} · device {} · {} thread(s) · seed {}", torch_version(), device_name(dev), threads, o.seed);
 }

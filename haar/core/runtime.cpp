@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <cstdlib>
+#include <cstring>
 #include <thread>
 
 #ifdef __GLIBC__
@@ -39,6 +41,8 @@ int set_threads(int n) {
 
 void keep_freed_memory() {
 #ifdef __GLIBC__
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables && std::strstr(tunables, "glibc.malloc.")) return;
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, -1);  // -1 disables trimming (mallopt(3))
 #endif

@@ -30,13 +30,15 @@ CrossAttentionImpl::CrossAttentionImpl(int query_dim, int context_dim, int heads
 torch::Tensor CrossAttentionImpl::forward(const torch::Tensor& x, const torch::Tensor& context, const torch::Tensor& mask) {
   const auto B = x.size(0), N = x.size(1), C = x.size(2), L = context.size(1), d = C / heads;
   const auto split = [&](const torch::Tensor& t, int64_t n) { return t.view({B, n, heads, d}).transpose(1, 2); };
-  // Scaling q rather than the N×L scores saves a pass over the largest tensor.
-  const torch::Tensor q = split(to_q(x) * (1.0 / std::sqrt(static_cast<double>(d))), N), k = split(to_k(context), L), v = split(to_v(context), L);
+  const torch::Tensor k = split(to_k(context), L), v = split(to_v(context), L);
   torch::Tensor bias;
-  if (mask.defined()) bias = torch::zeros({B, 1, 1, L}, q.options()).masked_fill(~mask.view({B, 1, 1, L}), -INFINITY);
+  if (mask.defined()) bias = torch::zeros({B, 1, 1, L}, k.options()).masked_fill(~mask.view({B, 1, 1, L}), -INFINITY);
 #if TORCH_VERSION_MAJOR >= 2
-  torch::Tensor o = at::scaled_dot_product_attention(q, k, v, bias.defined() ? c10::optional<torch::Tensor>(bias) : c10::nullopt);
+  // scaled_dot_product_attention applies the 1/√d itself.
+  torch::Tensor o = at::scaled_dot_product_attention(split(to_q(x), N), k, v, bias.defined() ? c10::optional<torch::Tensor>(bias) : c10::nullopt);
 #else
+  // Scaling q rather than the N×L scores saves a pass over the largest tensor.
+  const torch::Tensor q = split(to_q(x) * (1.0 / std::sqrt(static_cast<double>(d))), N);
   torch::Tensor scores = torch::matmul(q, k.transpose(-1, -2));
   if (bias.defined()) scores = scores + bias;
   // LibTorch's CPU softmax computes bf16 in fp32 internally: bit-identical to casting around a float32

@@ -81,7 +81,7 @@ struct SpatialTransformerImpl : nn::Module {
     // [B, H·W, C], h outer, w inner; in x's dtype, the transformer blocks' residual stream.
     torch::Tensor h = proj_in(norm(x)).to(x.scalar_type()).flatten(2).transpose(1, 2);
     for (auto& block : *transformer_blocks) h = block->as<BasicTransformerBlock>()->forward(h, context, mask);
-    return x + proj_out(h.transpose(1, 2).reshape({B, C, H, W}));
+    return x + proj_out(h.to(proj_out->weight.scalar_type()).transpose(1, 2).reshape({B, C, H, W}));
   }
   GroupNorm32 norm{nullptr};
   PackedConv2d proj_in{nullptr}, proj_out{nullptr};
@@ -98,7 +98,10 @@ TORCH_MODULE(Downsample);
 
 struct UpsampleImpl : nn::Module {
   explicit UpsampleImpl(int channels) { conv_ = register_module("conv", conv(channels, channels, 3)); }
-  torch::Tensor forward(const torch::Tensor& x) { return conv_(torch::upsample_nearest2d(x, std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)})); }
+  torch::Tensor forward(const torch::Tensor& x) {
+    // Cast before the 4× larger upsampled map (nearest: the same values either way).
+    return conv_(torch::upsample_nearest2d(x.to(conv_->weight.scalar_type()), std::vector<int64_t>{2 * x.size(2), 2 * x.size(3)}));
+  }
   PackedConv2d conv_{nullptr};
 };
 TORCH_MODULE(Upsample);

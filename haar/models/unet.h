@@ -36,20 +36,20 @@ UNetOptions read_unet_options(ConfigReader section);
 // One block of the U-Net: children named "0", "1", … as the reference, each called with what it needs.
 class EmbedSequentialImpl : public torch::nn::Module {
  public:
-  using Call = std::function<torch::Tensor(const torch::Tensor& x, const torch::Tensor& emb, const torch::Tensor& context,
-                                           const torch::Tensor& context_mask)>;
+  using Call =
+      std::function<torch::Tensor(const torch::Tensor& x, const torch::Tensor& emb, const torch::Tensor& context, const torch::Tensor& context_mask)>;
   void add(const std::shared_ptr<torch::nn::Module>& layer, Call call);
-  torch::Tensor forward(torch::Tensor x, const torch::Tensor& emb, const torch::Tensor& context,
-                        const torch::Tensor& context_mask);
+  torch::Tensor forward(torch::Tensor x, const torch::Tensor& emb, const torch::Tensor& context, const torch::Tensor& context_mask);
 
  private:
   std::vector<Call> calls_;
 };
 TORCH_MODULE(EmbedSequential);
 
-// Inference precision: bf16 keeps weights and activations in bfloat16 with GroupNorm/LayerNorm and
-// softmax computed in float32 (norm32.h, attention.cpp), and on CPU keeps the convolution weights
-// pre-packed for oneDNN (packed_conv.h). Training stays float32.
+// Inference precision: bf16 keeps the weights and each layer's activations in bfloat16, computes
+// GroupNorm/LayerNorm and softmax in float32 (norm32.h, attention.cpp), keeps the residual stream and
+// the skips in float32, and on CPU keeps the convolution weights pre-packed for oneDNN (packed_conv.h).
+// Training stays float32.
 enum class Precision { FP32, BF16 };
 Precision precision_from_string(const std::string& s);  // "fp32" | "bf16"; ConfigError otherwise
 
@@ -58,8 +58,7 @@ class UNetImpl : public torch::nn::Module {
   explicit UNetImpl(const UNetOptions& options);
   // x [B, in, H, W] (H, W divisible by 2^(levels−1)); sigma [B]; context [B, L, context_dim];
   // context_mask [B, L] bool (true = real token) or undefined. Returns [B, out, H, W].
-  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
-                        const torch::Tensor& context_mask = {});
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask = {});
   const UNetOptions& options() const { return options_; }
   void set_precision(Precision p);
 
