@@ -9,30 +9,36 @@
 
 namespace haar {
 
-class GroupNorm32Impl : public torch::nn::Module {
+// What both norms share: float32 affine parameters named as torch.nn's, and the output dtype.
+class Norm32Impl : public torch::nn::Module {
+ public:
+  void set_output_dtype(c10::optional<torch::Dtype> dtype) { output_dtype_ = dtype; }
+  torch::Tensor weight, bias;
+
+ protected:
+  Norm32Impl(int channels, double eps);
+  // The float32 result `y` of normalising `x`, in the output dtype.
+  torch::Tensor emit(const torch::Tensor& y, const torch::Tensor& x) const { return y.to(output_dtype_.value_or(x.scalar_type())); }
+  double eps_;
+
+ private:
+  c10::optional<torch::Dtype> output_dtype_;
+};
+
+class GroupNorm32Impl : public Norm32Impl {
  public:
   GroupNorm32Impl(int groups, int channels, double eps);
   torch::Tensor forward(const torch::Tensor& x);
-  void set_output_dtype(c10::optional<torch::Dtype> dtype) { output_dtype_ = dtype; }
-  torch::Tensor weight, bias;
 
  private:
   int groups_;
-  double eps_;
-  c10::optional<torch::Dtype> output_dtype_;
 };
 TORCH_MODULE(GroupNorm32);
 
-class LayerNorm32Impl : public torch::nn::Module {
+class LayerNorm32Impl : public Norm32Impl {
  public:
   explicit LayerNorm32Impl(int dim, double eps = 1e-5);
   torch::Tensor forward(const torch::Tensor& x);
-  void set_output_dtype(c10::optional<torch::Dtype> dtype) { output_dtype_ = dtype; }
-  torch::Tensor weight, bias;
-
- private:
-  double eps_;
-  c10::optional<torch::Dtype> output_dtype_;
 };
 TORCH_MODULE(LayerNorm32);
 
