@@ -146,8 +146,7 @@ std::string sheet_caption(std::size_t index, const DatasetRecord& r) {
 }
 
 Image render_cell(const Strands& s, const Head& head, int size) {
-  RenderOptions ro;
-  ro.width = ro.height = size;
+  RenderOptions ro = preview_render_options(size);
   ro.line_width = 1.f;
   return render_hair(s, &head.mesh, ro);
 }

@@ -158,8 +158,7 @@ int main(int argc, char** argv) {
         {"inversion", r.seconds[0]}, {"finetune", r.seconds[1]}, {"sampling", r.seconds[2]}, {"total", r.seconds[0] + r.seconds[1] + r.seconds[2]}};
     std::vector<Image> cells;
     std::vector<std::string> labels;
-    RenderOptions ro;
-    ro.width = ro.height = 384;
+    const RenderOptions ro = preview_render_options(384);
     cells.push_back(render_hair(decode_latent_map(*model.vae(), guides, in, device), &head.mesh, ro));
     labels.push_back("input");
     for (std::size_t i = 0; i < r.latents.size(); ++i) {

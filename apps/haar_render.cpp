@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string out, config_path = (config_dir() / "render.yaml").string(), view, views, head_obj;
   int size = 0, columns = -1;
+  std::int64_t max_strands = -1;
   bool no_head = false;
   ReadOptions ro;
   app.add_option("inputs", inputs, "Hair files (.data .hair .ply .obj .bin .usda)")->required();
@@ -52,6 +53,8 @@ int main(int argc, char** argv) {
   app.add_option("--head", head_obj, "Head OBJ (default: from the config, else the shipped head)");
   app.add_flag("--no-head", no_head, "Draw the hair alone")->excludes("--head");
   app.add_option("--columns", columns, "Contact sheet columns (default: from the config)")->check(CLI::Range(0, 64));
+  app.add_option("--max-strands", max_strands, "Draw at most this many strands, evenly spread; 0 = all (default: from the config)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--ply-points-per-strand", ro.ply_points_per_strand, "Points per strand of an edge-less PLY")
       ->capture_default_str();
 
@@ -66,6 +69,7 @@ int main(int argc, char** argv) {
     if (size) o.width = o.height = size;
     if (columns >= 0) rc.sheet_columns = columns;
     if (no_head) o.draw_head = false;
+    if (max_strands >= 0) o.max_strands = static_cast<std::size_t>(max_strands);
     if (!head_obj.empty()) hc.obj = head_obj;
     o.seed = common.seed;
     const std::vector<View> view_list = views.empty() ? std::vector<View>{o.view} : parse_views(views);

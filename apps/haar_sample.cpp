@@ -150,8 +150,7 @@ int main(int argc, char** argv) {
       const auto files = write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
                                                {{"prompt", labels[static_cast<std::size_t>(i)]}, {"seed", std::to_string(common.seed)}});
       if (!sheet.empty()) {
-        RenderOptions ro;
-        ro.width = ro.height = 384;
+        RenderOptions ro = preview_render_options(384);
         ro.view = View::ThreeQuarter;
         cells.push_back(render_hair(h.dense, &head.mesh, ro));
       }

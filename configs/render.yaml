@@ -9,6 +9,7 @@ render:
   hair_opacity: 0.85
   draw_head: true
   margin: 0.04                 # free border, fraction of the smaller image side
+  max_strands: 0               # 0 = draw every strand; else an evenly spread subset of this many
   sheet_columns: 0             # contact sheets: 0 = as near square as the count allows
 head:
   obj: ""                      # OBJ with a `scalp` group; "" = data/head/default_head.obj

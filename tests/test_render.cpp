@@ -187,6 +187,23 @@ TEST_CASE("rendering is deterministic and the seed varies strands", "[render]") 
   CHECK(haar::render_hair(hair, &head(), o).pixels != a.pixels);
 }
 
+TEST_CASE("max_strands draws the evenly spaced subset, and nothing changes below the limit", "[render]") {
+  const haar::Strands hair = small_hairstyle();
+  haar::RenderOptions o = small_options(haar::View::ThreeQuarter);
+  const haar::Image all = haar::render_hair(hair, &head(), o);
+  o.max_strands = hair.num_strands();
+  CHECK(haar::render_hair(hair, &head(), o).pixels == all.pixels);
+  o.max_strands = 100;
+  const haar::Image thinned = haar::render_hair(hair, &head(), o);
+  CHECK(thinned.pixels != all.pixels);
+  o.max_strands = 0;
+  CHECK(thinned.pixels == haar::render_hair(haar::evenly_spaced_subset(hair, 100), &head(), o).pixels);
+  const haar::RenderOptions p = haar::preview_render_options(512);
+  CHECK(p.width == 512);
+  CHECK(p.height == 512);
+  CHECK(p.max_strands == 26214u);  // 512² / 10: the density of 100k strands at 1024²
+}
+
 TEST_CASE("PNG files round-trip exactly", "[render]") {
   const fs::path dir = temp_dir();
   for (int channels : {3, 4}) {

@@ -32,6 +32,24 @@ TEST_CASE("strands keep a ragged layout with offsets", "[geometry][strands]") {
   CHECK(strand_length(s, 0) == Approx(3.0f));
 }
 
+TEST_CASE("an evenly spaced subset picks strand floor(i*N/M) and keeps ragged strands whole", "[geometry][strands]") {
+  Strands s;
+  for (int i = 0; i < 10; ++i) {
+    std::vector<float> xyz(3 * static_cast<std::size_t>(i + 1), static_cast<float>(i));
+    s.add_strand(xyz.data(), xyz.size() / 3);
+  }
+  const Strands sub = evenly_spaced_subset(s, 4);  // strands 0, 2, 5, 7
+  REQUIRE(sub.num_strands() == 4);
+  const int expect[] = {0, 2, 5, 7};
+  for (std::size_t k = 0; k < 4; ++k) {
+    CHECK(sub.strand_size(k) == static_cast<std::size_t>(expect[k] + 1));
+    CHECK(sub.root(k).x() == static_cast<float>(expect[k]));
+  }
+  CHECK(evenly_spaced_subset(s, 10).raw_points() == s.raw_points());
+  CHECK(evenly_spaced_subset(s, 99).num_strands() == 10);
+  CHECK(evenly_spaced_subset(s, 0).empty());
+}
+
 TEST_CASE("arc-length resampling spaces points evenly and keeps both ends", "[geometry][strands]") {
   const Strands r = resample_arclength(two_strands(), 7);
   REQUIRE(r.uniform_size() == 7);

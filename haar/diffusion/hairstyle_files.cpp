@@ -42,8 +42,7 @@ Image hairstyle_preview(const Strands& hair, const Head& head, int size, const s
   std::vector<Image> views(which.size());
   at::parallel_for(0, static_cast<std::int64_t>(which.size()), 1, [&](std::int64_t begin, std::int64_t end) {
     for (std::int64_t i = begin; i < end; ++i) {
-      RenderOptions o;
-      o.width = o.height = size;
+      RenderOptions o = preview_render_options(size);
       o.view = which[static_cast<std::size_t>(i)];
       views[static_cast<std::size_t>(i)] = render_hair(hair, &head.mesh, o);
     }

@@ -148,8 +148,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   };
   const torch::Tensor z = generate(prompts, 0, "generate");
   std::vector<Image> gen_cells, ref_cells;
-  RenderOptions ro;
-  ro.width = ro.height = 256;
+  const RenderOptions ro = preview_render_options(256);
   for (std::int64_t i = 0; i < N; ++i) {
     DecodedHairstyle h = decode(z[i], static_cast<std::uint64_t>(i));
     gen.latents.push_back(texel_latents(h.map));

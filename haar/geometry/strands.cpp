@@ -44,6 +44,21 @@ Strands Strands::from_uniform(std::vector<float> xyz, std::size_t points_per_str
   return s;
 }
 
+Strands evenly_spaced_subset(const Strands& strands, std::size_t count) {
+  const std::size_t n = strands.num_strands();
+  if (count >= n) return strands;
+  std::vector<std::size_t> pick(count);
+  std::size_t points = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    pick[i] = i * n / count;
+    points += strands.strand_size(pick[i]);
+  }
+  Strands out;
+  out.reserve(count, points);
+  for (std::size_t s : pick) out.add_strand(strands.strand(s).data(), strands.strand_size(s));
+  return out;
+}
+
 float strand_length(const Strands& strands, std::size_t i) {
   const StrandView p = strands.strand(i);
   float len = 0.f;

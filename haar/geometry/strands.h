@@ -62,6 +62,10 @@ class Strands {
 // single point or zero length become n copies of the root. Requires n >= 2.
 Strands resample_arclength(const Strands& strands, std::size_t n = 100);
 
+// `count` strands spread evenly through the set's order (strand ⌊i·N/count⌋ for i < count); a copy of
+// all of them when count ≥ N. Generated hair is in scalp order, so the subset covers the scalp evenly.
+Strands evenly_spaced_subset(const Strands& strands, std::size_t count);
+
 // Total polyline length of strand i.
 float strand_length(const Strands& strands, std::size_t i);
 

@@ -29,6 +29,8 @@ RenderConfig read_render_config(ConfigReader c) {
   o.hair_opacity = c.get_in_range("hair_opacity", o.hair_opacity, 0.01f, 1.f);
   o.draw_head = c.get("draw_head", o.draw_head);
   o.margin = c.get_in_range("margin", o.margin, 0.f, 0.45f);
+  o.max_strands =
+      static_cast<std::size_t>(c.get_in_range("max_strands", static_cast<std::int64_t>(o.max_strands), std::int64_t{0}, std::int64_t{1} << 40));
   rc.sheet_columns = c.get_in_range("sheet_columns", rc.sheet_columns, 0, 64);
   c.finish();
   return rc;

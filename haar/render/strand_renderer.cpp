@@ -276,8 +276,19 @@ class HairRenderer {
 
 }  // namespace
 
-Image render_hair(const Strands& hair, const TriMesh* head, const RenderOptions& options) {
+RenderOptions preview_render_options(int size) {
+  RenderOptions o;
+  o.width = o.height = size;
+  o.max_strands = static_cast<std::size_t>(size) * static_cast<std::size_t>(size) / 10;
+  return o;
+}
+
+Image render_hair(const Strands& all_hair, const TriMesh* head, const RenderOptions& options) {
   check_options(options);
+  Strands subset;
+  const bool thin = options.max_strands > 0 && all_hair.num_strands() > options.max_strands;
+  if (thin) subset = evenly_spaced_subset(all_hair, options.max_strands);
+  const Strands& hair = thin ? subset : all_hair;
   Eigen::AlignedBox3f box =
       options.frame_box ? *options.frame_box : scene_bounds(hair, options.draw_head ? head : nullptr);
   if (box.isEmpty()) box = default_box();

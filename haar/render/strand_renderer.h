@@ -25,7 +25,15 @@ struct RenderOptions {
   std::optional<Eigen::AlignedBox3f> frame_box;
   float margin = 0.04f;  // free border, fraction of the smaller image side
   std::uint64_t seed = 0;  // per-strand colour and highlight variation
+  // 0 = every strand. Past it an evenly spread subset is drawn: at 100k strands a 512² view is covered
+  // several times over, and shading cost grows with the strands, not the pixels.
+  std::size_t max_strands = 0;
 };
+
+// Options of the square previews tools write (sample and edit files, training and evaluation sheets):
+// `size`² pixels, at most size²/10 strands, the density of 100k strands at 1024², which the default
+// line width and opacity already render as solid hair.
+RenderOptions preview_render_options(int size);
 
 // Renders `hair` over `head` (may be null) into an RGB image of options.width x options.height.
 // Deterministic: the same input gives the same pixels. Throws ConfigError for invalid options.

@@ -140,8 +140,7 @@ Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, co
   for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = i;
   const torch::Tensor z = sample_latents(ema, cond, ids, g);
   std::vector<Image> cells;
-  RenderOptions ro;
-  ro.width = ro.height = 320;
+  const RenderOptions ro = preview_render_options(320);
   for (std::int64_t i = 0; i < z.size(0); ++i) {
     const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.latents, guides), device);
     cells.push_back(render_hair(s, &head.mesh, ro));
