@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   app.add_flag("--no-head", no_head, "Draw the hair alone")->excludes("--head");
   app.add_option("--columns", columns, "Contact sheet columns (default: from the config)")->check(CLI::Range(0, 64));
   app.add_option("--max-strands", max_strands, "Draw at most this many strands, evenly spread; 0 = all (default: from the config)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
   app.add_option("--ply-points-per-strand", ro.ply_points_per_strand, "Points per strand of an edge-less PLY")
       ->capture_default_str();
 
