@@ -317,14 +317,16 @@ int main(int argc, char** argv) {
   std::string vae_path, enc_dataset;
   int enc_resolution = 64;
   bool enc_no_fp16 = false;
+  std::string enc_out;
   std::int64_t enc_batch = 8192;
-  auto* encode = app.add_subcommand("encode", "Latent hair maps of every hairstyle with a trained strand VAE (-> <dataset>.latents.h5)");
+  auto* encode = app.add_subcommand("encode", "Latent hair maps of every hairstyle with a trained strand VAE (-> <dataset>.latents.h5 or --out)");
   encode->add_option("dataset", enc_dataset, "Dataset (.h5)")->required();
   encode->add_option("--vae", vae_path, "Strand VAE (vae.safetensors from train_vae)")->required();
   encode->add_option("-r,--resolution", enc_resolution, "Hair-map resolution T")->capture_default_str()->check(CLI::Range(8, kMaxScalpResolution));
   encode->add_option("--head", head_obj, "Head OBJ (default: the shipped head)");
   encode->add_option("--batch", enc_batch, "Strands per encoder call")->capture_default_str()->check(CLI::Range(1, 1 << 24));
   encode->add_flag("--no-fp16", enc_no_fp16, "Store float32 maps instead of float16");
+  encode->add_option("-o,--out", enc_out, "Latent store to write (default: <dataset>.latents.h5, next to the dataset)");
 
   std::string dec_store;
   std::size_t dec_index = 0;
@@ -498,10 +500,10 @@ int main(int argc, char** argv) {
       eo.threads = common.threads;
       eo.batch = enc_batch;
       eo.fp16 = !enc_no_fp16;
+      eo.out = enc_out.empty() ? latent_store_path(enc_dataset) : std::filesystem::path(enc_out);
       const EncodeReport r = encode_dataset(dataset, scalp, *vae, vae_path, eo, device);
-      spdlog::info("encoded {} hairstyles, {} strands at T={} in {:.1f} s (encoder {:.0f} strands/s) -> {}", r.hairstyles,
-                   r.strands, enc_resolution, r.total_seconds, static_cast<double>(r.strands) / std::max(r.encode_seconds, 1e-9),
-                   latent_store_path(enc_dataset).string());
+      spdlog::info("encoded {} hairstyles, {} strands at T={} in {:.1f} s (encoder {:.0f} strands/s) -> {}", r.hairstyles, r.strands, enc_resolution,
+                   r.total_seconds, static_cast<double>(r.strands) / std::max(r.encode_seconds, 1e-9), eo.out.string());
     } else if (*decode) {
       const torch::Device device(device_name(select_device(common.device)));
       const LatentStore store(dec_store);

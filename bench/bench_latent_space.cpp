@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   int hairstyles = 200, samples = 4, steps = 25;
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--data", data, "Dataset whose latent store (haar_data encode) gives the reference latents")->capture_default_str();
+  std::string latents;
+  app.add_option("--latents", latents, "Latent store of --data (default: <data>.latents.h5); it must be encoded with the model's VAE");
   app.add_option("--hairstyles", hairstyles, "Reference hairstyles read from the store")->capture_default_str();
   app.add_option("--samples", samples, "Model samples (one per preview prompt, cycled)")->capture_default_str();
   app.add_option("--steps", steps, "Sampling steps")->capture_default_str();
@@ -79,7 +81,7 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     const Dataset ds(data);
-    const LatentStore store(latent_store_path(data));
+    const LatentStore store(latents.empty() ? latent_store_path(data) : std::filesystem::path(latents));
     const Head head = load_configured_head(HeadConfig{});
     const HeadLandmarks landmarks = head_landmarks(head);
     const int P = model.config().guide_resolution, k = store.T() / P;

@@ -91,4 +91,12 @@ TEST_CASE("haar_data encode's latent store round-trips the maps", "[latent]") {
   CHECK((stored.latents - direct.latents).abs().max().item<float>() <= 2e-3f * (1 + direct.latents.abs().max().item<float>()));
   CHECK_THROWS_AS(store.map(2), haar::ShapeError);
   CHECK_THROWS_AS(haar::LatentStore(dir / "d.h5"), haar::IoError);
+
+  // --out: a second store in a new folder, the default one untouched.
+  haar::EncodeOptions eo;
+  eo.out = dir / "other" / "d.pca.latents.h5";
+  const auto before = std::filesystem::last_write_time(haar::latent_store_path(dir / "d.h5"));
+  haar::encode_dataset(d, f.scalp, *vae, "vae.safetensors", eo, torch::kCPU);
+  CHECK(torch::equal(haar::LatentStore(eo.out).map(1).latents, store.map(1).latents));
+  CHECK(std::filesystem::last_write_time(haar::latent_store_path(dir / "d.h5")) == before);
 }

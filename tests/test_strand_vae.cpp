@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 
+#include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/io/checkpoint_torch.h"
 #include "haar/models/strand_vae.h"
@@ -80,4 +81,83 @@ TEST_CASE("VAE shapes: roots stay at zero, bad shapes are refused", "[vae]") {
     CHECK_THROWS_AS(vae->encode(torch::zeros({5, 99, 3})), haar::ShapeError);
     CHECK_THROWS_AS(vae->decode(torch::zeros({5, 32})), haar::ShapeError);
   }
+}
+
+namespace {
+
+// N strands of 10 points whose points 1…9 lie on a 2-d affine plane of R²⁷: exactly representable
+// by two principal directions, with variances 4 and 0.25 (in the VAE's scaled units).
+torch::Tensor planar_strands(std::int64_t n) {
+  torch::manual_seed(3);
+  const torch::Tensor q = std::get<0>(torch::linalg::qr(torch::randn({27, 2})));  // orthonormal columns
+  const torch::Tensor coeff = torch::randn({n, 2}) * torch::tensor({2.0f, 0.5f});
+  const torch::Tensor offset = torch::linspace(0.1, 2.7, 27);
+  const torch::Tensor pts = (coeff.mm(q.t()) + offset).view({n, 9, 3}) / 10.0;  // metres, input_scale 10
+  return torch::cat({torch::zeros({n, 1, 3}), pts}, 1);
+}
+
+haar::StrandVAEOptions pca_options(int latent) {
+  haar::StrandVAEOptions o;
+  o.encoder = o.decoder = "pca";
+  o.points = 10;
+  o.latent = latent;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by decreasing variance", "[vae][pca]") {
+  const torch::Tensor x = planar_strands(4000);
+  haar::StrandVAE vae(pca_options(4));
+  vae->fit_pca(x);
+  torch::NoGradGuard no_grad;
+  const auto out = vae->forward(x, false);
+  CHECK((out.recon - x).abs().max().item<float>() < 1e-5f);
+  CHECK(out.recon.select(1, 0).abs().max().item<float>() == 0.f);
+  const torch::Tensor c = vae->named_buffers()["encoder.components"];
+  CHECK(torch::allclose(c.mm(c.t()), torch::eye(4), 1e-5, 1e-5));
+  CHECK(torch::equal(c, vae->named_buffers()["decoder.components"]));
+  // Latent variances are the plane's (4, 0.25), then nothing; sampling adds no noise (log σ² = −20).
+  const torch::Tensor var = out.mu.var(0);
+  CHECK(var[0].item<float>() == Approx(4.0).epsilon(0.06));
+  CHECK(var[1].item<float>() == Approx(0.25).epsilon(0.06));
+  CHECK(var.slice(0, 2).max().item<float>() < 1e-8f);
+  CHECK((vae->forward(x, true).z - out.mu).abs().max().item<float>() < 1e-3f);
+  // Deterministic: a second fit gives the same basis, signs included.
+  haar::StrandVAE again(pca_options(4));
+  again->fit_pca(x);
+  CHECK(torch::equal(c, again->named_buffers()["encoder.components"]));
+  // A latent step of δ along direction k moves the points by exactly δ·C_k (metres ÷ input_scale).
+  const torch::Tensor z0 = out.mu.slice(0, 0, 1);
+  const torch::Tensor step = torch::zeros({1, 4}).index_put_({0, 0}, 0.5f);
+  const torch::Tensor moved = (vae->decode(z0 + step) - vae->decode(z0)).slice(1, 1).reshape({-1}) * 10.0;
+  CHECK(torch::allclose(moved, 0.5f * c[0], 1e-5, 1e-5));
+}
+
+TEST_CASE("pca codec: encoder and decoder come as a pair; bad sizes are refused", "[vae][pca]") {
+  auto mixed = haar::ConfigReader::from_string("model: {encoder: pca, decoder: mlp}\n", "v.yaml");
+  CHECK_THROWS_WITH(haar::read_strand_vae_options(mixed.section("model")),
+                    Catch::Contains("v.yaml") && Catch::Contains("decoder") && Catch::Contains("both to pca"));
+  auto too_big = haar::ConfigReader::from_string("model: {encoder: pca, decoder: pca, points: 10, latent: 28}\n", "v.yaml");
+  const haar::StrandVAEOptions o = haar::read_strand_vae_options(too_big.section("model"));
+  CHECK_THROWS_WITH(haar::StrandVAE(o), Catch::Contains("model.latent") && Catch::Contains("27"));
+  haar::StrandVAE conv{haar::StrandVAEOptions{}};
+  CHECK_THROWS_AS(conv->fit_pca(torch::zeros({4, 100, 3})), haar::ConfigError);
+  haar::StrandVAE pca(pca_options(4));
+  CHECK_THROWS_AS(pca->fit_pca(torch::zeros({4, 9, 3})), haar::ShapeError);
+  CHECK_THROWS_AS(pca->fit_pca(torch::zeros({1, 10, 3})), haar::ShapeError);
+}
+
+TEST_CASE("pca codec: saved and loaded, the model encodes and decodes the same", "[vae][pca]") {
+  const torch::Tensor x = planar_strands(200);
+  haar::StrandVAE vae(pca_options(3));
+  vae->fit_pca(x);
+  const auto file = haar::testing::test_dir("pca_codec") / "vae.safetensors";
+  haar::save_strand_vae(file, vae);
+  haar::StrandVAE loaded = haar::load_strand_vae(file);
+  torch::NoGradGuard no_grad;
+  CHECK(loaded->options().encoder == "pca");
+  CHECK(torch::equal(loaded->encode(x).first, vae->encode(x).first));
+  const torch::Tensor z = torch::randn({5, 3});
+  CHECK(torch::equal(loaded->decode(z), vae->decode(z)));
 }

@@ -44,3 +44,22 @@ TEST_CASE("train_vae: a tiny VAE trains on a tiny dataset", "[vae][train]") {
   CHECK(torch::equal(a, again->decode(z)));
   CHECK_THROWS_WITH(haar::train_vae(config, dir / "run", false, torch::kCPU, 2), Catch::Contains("--resume"));
 }
+
+TEST_CASE("train_vae: a pca codec is fitted in closed form, without checkpoints", "[vae][train][pca]") {
+  const auto dir = haar::testing::test_dir("vae_training_pca");
+  haar::ConfigReader root = haar::ConfigReader::from_string("data: {dataset: " + haar::testing::tiny_dataset(dir).string() +
+                                                                ", per_hairstyle: 300, max_val_hairstyles: 1}\n"
+                                                                "model: {encoder: pca, decoder: pca, latent: 16}\n"
+                                                                "head: {scalp_resolution: 64, cache_dir: " +
+                                                                (dir / "cache").string() + "}\n",
+                                                            "pca.yaml");
+  const haar::VaeTrainingConfig config = haar::read_vae_training_config(root);
+  REQUIRE(haar::train_vae(config, dir / "run", false, torch::kCPU, 2));
+  CHECK_FALSE(std::filesystem::exists(dir / "run" / "checkpoints"));
+  CHECK(std::filesystem::exists(dir / "run" / "preview.png"));
+  const auto report = nlohmann::json::parse(haar::testing::read_text(dir / "run" / "report.json"));
+  // 16 of 297 directions of a few hundred strands of one tiny dataset: millimetre-level on held-out strands.
+  CHECK(report["errors_mm"]["all"]["mean"].get<double>() < 5.0);
+  haar::StrandVAE loaded = haar::load_strand_vae(dir / "run" / "vae.safetensors");
+  CHECK(loaded->is_pca());
+}

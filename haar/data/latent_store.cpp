@@ -39,7 +39,9 @@ EncodeReport encode_dataset(const Dataset& dataset, const ScalpMap& scalp, Stran
   EncodeReport report;
   report.hairstyles = dataset.size();
   const std::int64_t T = scalp.T, C = vae.options().latent;
-  H5File out(latent_store_path(dataset.path()), H5File::Mode::Create);
+  const fs::path out_path = options.out.empty() ? latent_store_path(dataset.path()) : options.out;
+  if (out_path.has_parent_path()) fs::create_directories(out_path.parent_path());
+  H5File out(out_path, H5File::Mode::Create);
   out.create_group("/maps");
   {
     std::vector<std::uint8_t> mask(scalp.face.size());

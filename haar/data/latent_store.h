@@ -17,6 +17,7 @@ struct EncodeOptions {
   int threads = 0;           // hairstyles regrown in parallel; 0 = all cores
   std::int64_t batch = 8192; // strands per encoder call
   bool fp16 = true;          // store maps as float16
+  std::filesystem::path out;  // empty = latent_store_path(dataset)
 };
 
 struct EncodeReport {

@@ -27,11 +27,13 @@ struct CodecOptions {
 };
 
 // "resnet50": the reference 1-D ResNet-50 (parameter names of strand_ckpt.pth's `encoder`);
-// "conv": a small strided 1-D conv net for CPU training. Throws ConfigError for other names.
+// "conv": a small strided 1-D conv net for CPU training; "pca": a fitted linear basis (strand_pca.h).
+// Throws ConfigError for other names.
 std::shared_ptr<StrandEncoder> make_strand_encoder(const std::string& kind, const CodecOptions& o);
 
 // "siren": the reference modulated SIREN (names of strand_ckpt.pth's `decoder`);
-// "mlp": all segments from one MLP pass — the fast decoder. Throws ConfigError for other names.
+// "mlp": all segments from one MLP pass — the fast decoder; "pca": the fitted basis. Throws ConfigError
+// for other names.
 std::shared_ptr<StrandDecoder> make_strand_decoder(const std::string& kind, const CodecOptions& o);
 
 }  // namespace haar

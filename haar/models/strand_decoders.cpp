@@ -7,6 +7,7 @@
 
 #include "haar/core/error.h"
 #include "haar/models/strand_codec.h"
+#include "haar/models/strand_pca.h"
 
 namespace haar {
 namespace {
@@ -117,7 +118,8 @@ class MlpDecoder final : public StrandDecoder {
 std::shared_ptr<StrandDecoder> make_strand_decoder(const std::string& kind, const CodecOptions& o) {
   if (kind == "siren") return std::make_shared<SirenDecoder>(o);
   if (kind == "mlp") return std::make_shared<MlpDecoder>(o);
-  throw ConfigError("strand decoder '" + kind + "' is not one of {siren, mlp}");
+  if (kind == "pca") return std::make_shared<PcaDecoder>(o);
+  throw ConfigError("strand decoder '" + kind + "' is not one of {siren, mlp, pca}");
 }
 
 }  // namespace haar

@@ -3,6 +3,7 @@
 // checkpoint's names under `encoder.`, and a small strided conv net for CPU training.
 #include "haar/core/error.h"
 #include "haar/models/strand_codec.h"
+#include "haar/models/strand_pca.h"
 
 namespace haar {
 
@@ -107,7 +108,8 @@ class ConvEncoder final : public StrandEncoder {
 std::shared_ptr<StrandEncoder> make_strand_encoder(const std::string& kind, const CodecOptions& o) {
   if (kind == "resnet50") return std::make_shared<ResNetEncoder>(o);
   if (kind == "conv") return std::make_shared<ConvEncoder>(o);
-  throw ConfigError("strand encoder '" + kind + "' is not one of {resnet50, conv}");
+  if (kind == "pca") return std::make_shared<PcaEncoder>(o);
+  throw ConfigError("strand encoder '" + kind + "' is not one of {resnet50, conv, pca}");
 }
 
 }  // namespace haar

@@ -2,17 +2,20 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
-#include "haar/io/checkpoint_torch.h"
 #include "haar/core/safetensors.h"
+#include "haar/io/checkpoint_torch.h"
 #include "haar/io/torch_checkpoint.h"
 #include "haar/models/module_state.h"
+#include "haar/models/strand_pca.h"
 
 namespace haar {
 
 StrandVAEOptions read_strand_vae_options(ConfigReader c) {
   StrandVAEOptions o;
-  o.encoder = c.get_choice("encoder", o.encoder, {"conv", "resnet50"});
-  o.decoder = c.get_choice("decoder", o.decoder, {"mlp", "siren"});
+  o.encoder = c.get_choice("encoder", o.encoder, {"conv", "resnet50", "pca"});
+  o.decoder = c.get_choice("decoder", o.decoder, {"mlp", "siren", "pca"});
+  if ((o.encoder == "pca") != (o.decoder == "pca"))
+    c.fail("decoder", "pca is one basis shared by encoder and decoder; set both to pca or neither (got " + o.encoder + " + " + o.decoder + ")");
   o.latent = c.get_in_range("latent", o.latent, 1, 4096);
   o.points = c.get_in_range("points", o.points, 3, 4096);
   o.encoder_width = c.get_in_range("encoder_width", o.encoder_width, 8, 8192);
@@ -55,6 +58,16 @@ StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, bool sample
   out.z = sample ? out.mu + torch::exp(0.5 * out.logvar) * torch::randn_like(out.mu) : out.mu;
   out.recon = decode(out.z);
   return out;
+}
+
+void StrandVAEImpl::fit_pca(const torch::Tensor& strands) {
+  if (!is_pca())
+    throw ConfigError("strand VAE: fit_pca needs model.encoder and model.decoder pca, not " + options_.encoder + " + " + options_.decoder);
+  if (strands.dim() != 3 || strands.size(1) != options_.points || strands.size(2) != 3)
+    throw ShapeError("strand VAE: expected strands [N, " + std::to_string(options_.points) + ", 3] to fit, got " + c10::str(strands.sizes()));
+  const StrandPcaBasis basis = fit_pca_basis((strands.slice(1, 1) * options_.input_scale).reshape({strands.size(0), -1}), options_.latent);
+  std::dynamic_pointer_cast<PcaEncoder>(encoder_)->set_basis(basis);
+  std::dynamic_pointer_cast<PcaDecoder>(decoder_)->set_basis(basis);
 }
 
 void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint) {

@@ -15,8 +15,8 @@ namespace haar {
 class ConfigReader;
 
 struct StrandVAEOptions {
-  std::string encoder = "conv";  // resnet50 | conv
-  std::string decoder = "mlp";   // siren | mlp
+  std::string encoder = "conv";  // resnet50 | conv | pca (pca only with decoder pca)
+  std::string decoder = "mlp";   // siren | mlp | pca
   int latent = 64;
   int points = 100;
   int encoder_width = 256;
@@ -45,6 +45,10 @@ class StrandVAEImpl : public torch::nn::Module {
   torch::Tensor decode(const torch::Tensor& z);
   // Encodes, samples z = μ + σ·ε when `sample` (training) or takes z = μ, and decodes.
   StrandVAEOutput forward(const torch::Tensor& strands, bool sample);
+
+  // pca codec only: fits the shared basis to strands [N, P, 3] (metres) in closed form.
+  void fit_pca(const torch::Tensor& strands);
+  bool is_pca() const { return options_.encoder == "pca"; }
 
   const StrandVAEOptions& options() const { return options_; }
 

@@ -141,6 +141,8 @@ VaeTrainingConfig read_vae_training_config(ConfigReader& root) {
   c.train = read_train_config(root.section("train"));
   c.head = read_head_config(root.section("head"));
   root.finish();
+  if (c.model.encoder == "pca" && (root.has("loss") || root.has("train")))
+    spdlog::warn("{}: a pca codec is fitted in closed form; of loss: and train: only train.seed (the strand pool) is used", root.source());
   c.resolved_yaml = root.resolved_yaml();
   return c;
 }
@@ -169,6 +171,26 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
   const StrandPool val = cached_pool(run_dir / "pool_val.pt", [&] { return build_strand_pool(dataset, scalp, Split::Val, po, c.train.seed); });
   spdlog::info("strands: {} for training, {} held out (from unseen hairstyles)", train.size(), val.size());
 
+  const auto finish = [&](StrandVAE& final_model, std::int64_t step) {
+    final_model->eval();
+    save_strand_vae(run_dir / "vae.safetensors", final_model);
+    write_png(run_dir / "preview.png", preview_image(*final_model, val, device, step));
+    const ErrorTable table = reconstruction_errors(*final_model, val, device);
+    write_report(run_dir, table, c, step);
+    for (const auto& [name, e] : table)
+      spdlog::info("held-out {:>9}: mean {:.3f} mm, p95 {:.3f} mm ({} strands)", name, e.mean_mm, e.p95_mm, e.strands);
+    spdlog::info("model {} · report {}", (run_dir / "vae.safetensors").string(), (run_dir / "report.md").string());
+    return true;
+  };
+  if (c.model.encoder == "pca") {
+    // A linear basis has a closed-form fit: no optimiser, steps or checkpoints.
+    StrandVAE pca(c.model);
+    pca->fit_pca(train.strands);
+    pca->to(device);
+    spdlog::info("pca: {} directions fitted to {} strands", c.model.latent, train.size());
+    return finish(pca, 0);
+  }
+
   Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(StrandVAE(c.model).ptr()); }, c.train, run_dir, device);
   trainer.set_run_info(c.resolved_yaml);
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
@@ -191,14 +213,7 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
   });
   if (!finished) return false;
   StrandVAE final_model(std::dynamic_pointer_cast<StrandVAEImpl>(trainer.ema_ptr()));
-  final_model->eval();
-  save_strand_vae(run_dir / "vae.safetensors", final_model);
-  const ErrorTable table = reconstruction_errors(*final_model, val, device);
-  write_report(run_dir, table, c, trainer.step());
-  for (const auto& [name, e] : table)
-    spdlog::info("held-out {:>9}: mean {:.3f} mm, p95 {:.3f} mm ({} strands)", name, e.mean_mm, e.p95_mm, e.strands);
-  spdlog::info("model {} · report {}", (run_dir / "vae.safetensors").string(), (run_dir / "report.md").string());
-  return true;
+  return finish(final_model, trainer.step());
 }
 
 }  // namespace haar
