@@ -1,4 +1,4 @@
-// Strand VAE speed: decoding throughput of the fast (MLP) and reference (SIREN) decoders on 100k
+// Strand VAE speed: decoding throughput of the fast (MLP), reference (SIREN) and linear (PCA) decoders on 100k
 // strands, batched, side by side in one run; and the time of one training step of the cpu preset.
 #include <spdlog/spdlog.h>
 
@@ -76,11 +76,15 @@ int main(int argc, char** argv) {
     StrandVAEOptions mlp;
     StrandVAEOptions siren = mlp;
     siren.decoder = "siren";
-    StrandVAE fast(mlp), ref(siren);
+    StrandVAEOptions pca = mlp;
+    pca.encoder = pca.decoder = "pca";
+    StrandVAE fast(mlp), ref(siren), linear(pca);
     const double r_mlp = decode_rate(fast, strands, chunk);
+    const double r_pca = decode_rate(linear, strands, chunk);  // the speed does not depend on the fitted basis
     const double r_siren = decode_rate(ref, siren_strands, std::min(chunk, std::int64_t{2048}));
     std::printf("decode mlp   %10.0f strands/s  (100k strands in %.3f s)\n", r_mlp, 100000.0 / r_mlp);
     std::printf("decode siren %10.0f strands/s  (100k strands in %.1f s)\n", r_siren, 100000.0 / r_siren);
+    std::printf("decode pca   %10.0f strands/s  (100k strands in %.3f s)\n", r_pca, 100000.0 / r_pca);
     std::printf("mlp / siren  %10.1fx\n", r_mlp / r_siren);
 
     torch::optim::AdamW opt(fast->parameters(), torch::optim::AdamWOptions(1e-3));
@@ -97,9 +101,10 @@ int main(int argc, char** argv) {
     for (int i = 0; i < steps; ++i) step();
     const double per_step = since(t0) / steps;
     std::printf("train step (conv+mlp, batch %d) %.1f ms\n", batch, 1000.0 * per_step);
-    std::printf("{\"bench\":\"vae\",\"threads\":%d,\"decode_mlp_strands_per_s\":%.0f,\"decode_siren_strands_per_s\":%.0f,"
-                "\"train_step_ms\":%.2f,\"torch\":\"%s\"}\n",
-                torch::get_num_threads(), r_mlp, r_siren, 1000.0 * per_step, torch_version().c_str());
+    std::printf(
+        "{\"bench\":\"vae\",\"threads\":%d,\"decode_mlp_strands_per_s\":%.0f,\"decode_siren_strands_per_s\":%.0f,\"decode_pca_strands_per_s\":%.0f,"
+        "\"train_step_ms\":%.2f,\"torch\":\"%s\"}\n",
+        torch::get_num_threads(), r_mlp, r_siren, r_pca, 1000.0 * per_step, torch_version().c_str());
     if (!pool_dir.empty() && compare_steps > 0) {
       std::vector<torch::Tensor> tr, va;
       torch::load(tr, pool_dir + "/pool_train.pt");
