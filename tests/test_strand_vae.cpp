@@ -138,8 +138,12 @@ TEST_CASE("pca codec: encoder and decoder come as a pair; bad sizes are refused"
   auto mixed = haar::ConfigReader::from_string("model: {encoder: pca, decoder: mlp}\n", "v.yaml");
   CHECK_THROWS_WITH(haar::read_strand_vae_options(mixed.section("model")),
                     Catch::Contains("v.yaml") && Catch::Contains("decoder") && Catch::Contains("both to pca"));
+  // Refused while reading the config, before any strand pool is built.
   auto too_big = haar::ConfigReader::from_string("model: {encoder: pca, decoder: pca, points: 10, latent: 28}\n", "v.yaml");
-  const haar::StrandVAEOptions o = haar::read_strand_vae_options(too_big.section("model"));
+  CHECK_THROWS_WITH(haar::read_strand_vae_options(too_big.section("model")),
+                    Catch::Contains("v.yaml:1") && Catch::Contains("model.latent") && Catch::Contains("27"));
+  haar::StrandVAEOptions o = pca_options(4);
+  o.latent = 28;
   CHECK_THROWS_WITH(haar::StrandVAE(o), Catch::Contains("model.latent") && Catch::Contains("27"));
   haar::StrandVAE conv{haar::StrandVAEOptions{}};
   CHECK_THROWS_AS(conv->fit_pca(torch::zeros({4, 100, 3})), haar::ConfigError);
