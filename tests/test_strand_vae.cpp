@@ -109,7 +109,7 @@ haar::StrandVAEOptions pca_options(int latent) {
 TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by decreasing variance", "[vae][pca]") {
   const torch::Tensor x = planar_strands(4000);
   haar::StrandVAE vae(pca_options(4));
-  vae->fit_pca(x);
+  CHECK(vae->fit_pca(x) == Approx(1.0).epsilon(1e-6));  // the plane is all the variance there is
   torch::NoGradGuard no_grad;
   const auto out = vae->forward(x, false);
   CHECK((out.recon - x).abs().max().item<float>() < 1e-5f);
@@ -126,6 +126,8 @@ TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by dec
   // Deterministic: a second fit gives the same basis, signs included.
   haar::StrandVAE again(pca_options(4));
   again->fit_pca(x);
+  haar::StrandVAE one(pca_options(1));
+  CHECK(one->fit_pca(x) == Approx(4.0 / 4.25).epsilon(0.02));
   CHECK(torch::equal(c, again->named_buffers()["encoder.components"]));
   // A latent step of δ along direction k moves the points by exactly δ·C_k (metres ÷ input_scale).
   const torch::Tensor z0 = out.mu.slice(0, 0, 1);

@@ -57,6 +57,7 @@ StrandPcaBasis fit_pca_basis(const torch::Tensor& points, int latent) {
   b.mean = (mean_shifted + shift).to(torch::kFloat);
   b.components = comps.to(torch::kFloat);
   b.variance = eigenvalues.index_select(0, order).clamp_min(0.0).to(torch::kFloat);
+  b.total_variance = cov.trace().item<double>();
   return b;
 }
 

@@ -14,6 +14,7 @@ struct StrandPcaBasis {
   torch::Tensor mean;        // [3·(P−1)]
   torch::Tensor components;  // [latent, 3·(P−1)], orthonormal rows, by decreasing variance
   torch::Tensor variance;    // [latent], the data's variance along each row
+  double total_variance = 0;  // over all D directions: variance.sum() / total_variance is the share kept
 };
 
 // Principal directions of `points` [N, D] (rows are samples); accumulated in double over row chunks.

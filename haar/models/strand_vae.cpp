@@ -62,7 +62,7 @@ StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, bool sample
   return out;
 }
 
-void StrandVAEImpl::fit_pca(const torch::Tensor& strands) {
+double StrandVAEImpl::fit_pca(const torch::Tensor& strands) {
   if (!is_pca())
     throw ConfigError("strand VAE: fit_pca needs model.encoder and model.decoder pca, not " + options_.encoder + " + " + options_.decoder);
   if (strands.dim() != 3 || strands.size(1) != options_.points || strands.size(2) != 3)
@@ -70,6 +70,7 @@ void StrandVAEImpl::fit_pca(const torch::Tensor& strands) {
   const StrandPcaBasis basis = fit_pca_basis((strands.slice(1, 1) * options_.input_scale).reshape({strands.size(0), -1}), options_.latent);
   std::dynamic_pointer_cast<PcaEncoder>(encoder_)->set_basis(basis);
   std::dynamic_pointer_cast<PcaDecoder>(decoder_)->set_basis(basis);
+  return basis.total_variance > 0 ? basis.variance.sum().item<double>() / basis.total_variance : 1.0;
 }
 
 void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint) {

@@ -46,8 +46,9 @@ class StrandVAEImpl : public torch::nn::Module {
   // Encodes, samples z = μ + σ·ε when `sample` (training) or takes z = μ, and decodes.
   StrandVAEOutput forward(const torch::Tensor& strands, bool sample);
 
-  // pca codec only: fits the shared basis to strands [N, P, 3] (metres) in closed form.
-  void fit_pca(const torch::Tensor& strands);
+  // pca codec only: fits the shared basis to strands [N, P, 3] (metres) in closed form; returns the
+  // share of the strands' variance the latent keeps.
+  double fit_pca(const torch::Tensor& strands);
   bool is_pca() const { return options_.encoder == "pca"; }
 
   const StrandVAEOptions& options() const { return options_; }

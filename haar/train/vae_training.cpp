@@ -185,9 +185,9 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
   if (c.model.encoder == "pca") {
     // A linear basis has a closed-form fit: no optimiser, steps or checkpoints.
     StrandVAE pca(c.model);
-    pca->fit_pca(train.strands);
+    const double kept = pca->fit_pca(train.strands);
     pca->to(device);
-    spdlog::info("pca: {} directions fitted to {} strands", c.model.latent, train.size());
+    spdlog::info("pca: {} directions fitted to {} strands keep {:.3f} % of their variance", c.model.latent, train.size(), 100.0 * kept);
     return finish(pca, 0);
   }
 
