@@ -11,4 +11,6 @@ configure_file(test_paths.h.in ${CMAKE_CURRENT_BINARY_DIR}/test_paths.h @ONLY)
 target_include_directories(haar_tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 haar_reuse_pch(haar_tests)
 # One CTest entry per TEST_CASE, so `ctest -N` lists them and failures are reported individually.
-catch_discover_tests(haar_tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+# --warn NoTests: a CTest entry whose name matches no test case fails instead of passing with nothing run
+# (CMake splits names at ";", so test names must not contain one).
+catch_discover_tests(haar_tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} EXTRA_ARGS --warn NoTests)

@@ -146,7 +146,7 @@ TEST_CASE("HDF5: typed datasets, shape checks, fp16 storage, row reads, attribut
   CHECK_THROWS_AS(f.attr_int("/", "missing"), IoError);
 }
 
-TEST_CASE("HDF5: an abandoned Create leaves no file; garbage is rejected", "[core][hdf5]") {
+TEST_CASE("HDF5: an abandoned Create leaves no file, garbage is rejected", "[core][hdf5]") {
   const fs::path dir = test_dir("hdf5_fail");
   { H5File f(dir / "never.h5", H5File::Mode::Create); }
   CHECK(fs::is_empty(dir));

@@ -11,7 +11,7 @@ haar::UNetOptions tiny() { return haar::testing::tiny_unet_options(4, 8); }
 
 }  // namespace
 
-TEST_CASE("denoiser: zero network gives c_skip x; loss equals the x0-space form", "[diffusion][denoiser]") {
+TEST_CASE("denoiser: zero network gives c_skip x, loss equals the x0-space form", "[diffusion][denoiser]") {
   torch::manual_seed(2);
   haar::UNet unet(tiny());
   torch::NoGradGuard no_grad;

@@ -43,7 +43,7 @@ TEST_CASE("samplers turn σ_max noise into the data distribution", "[sampling]")
   CHECK_THROWS_AS(haar::sample(gaussian_denoiser(s), torch::zeros({1}), {1.0, 0.5}, {}, {}), haar::ShapeError);
 }
 
-TEST_CASE("deterministic samplers are deterministic; the ancestral one follows its noise", "[sampling]") {
+TEST_CASE("deterministic samplers are deterministic, the ancestral one follows its noise", "[sampling]") {
   const std::vector<double> sigmas = haar::edm::karras_sigmas(10, 0.01, 80.0);
   const torch::Tensor x = torch::randn({2, 3, 4, 4}) * 80.0;
   haar::SamplerOptions o;

@@ -136,7 +136,7 @@ TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by dec
   CHECK(torch::allclose(moved, 0.5f * c[0], 1e-5, 1e-5));
 }
 
-TEST_CASE("pca codec: encoder and decoder come as a pair; bad sizes are refused", "[vae][pca]") {
+TEST_CASE("pca codec: encoder and decoder come as a pair, bad sizes are refused", "[vae][pca]") {
   auto mixed = haar::ConfigReader::from_string("model: {encoder: pca, decoder: mlp}\n", "v.yaml");
   CHECK_THROWS_WITH(haar::read_strand_vae_options(mixed.section("model")),
                     Catch::Contains("v.yaml") && Catch::Contains("decoder") && Catch::Contains("both to pca"));

@@ -84,7 +84,7 @@ TEST_CASE("resampling a uniformly sampled straight strand is the identity", "[ge
   CHECK((r.strand(0) - s.strand(0)).cwiseAbs().maxCoeff() < 1e-5f);
 }
 
-TEST_CASE("tensor view shares memory; from_tensor copies once", "[geometry][strands][torch]") {
+TEST_CASE("tensor view shares memory, from_tensor copies once", "[geometry][strands][torch]") {
   Strands s = resample_arclength(two_strands(), 4);
   torch::Tensor t = strands_as_tensor(s);
   CHECK(t.sizes() == torch::IntArrayRef({2, 4, 3}));

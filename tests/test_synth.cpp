@@ -156,7 +156,7 @@ TEST_CASE("interpolation blends root-relative guide shapes of the same group", "
   CHECK(nearest_guides(g, Eigen::Vector3f(0, 0, 0), 5, 3).count == 0);
 }
 
-TEST_CASE("frizz and flyaways keep the root; growth stays outside a sphere; shrinkwrap pushes out", "[synth]") {
+TEST_CASE("frizz and flyaways keep the root, growth stays outside a sphere, shrinkwrap pushes out", "[synth]") {
   std::vector<float> s = vertical(50, 1.f, 0.01f);
   Rng rng = make_rng(1, "test");
   FrizzParams fz;
@@ -186,7 +186,7 @@ TEST_CASE("frizz and flyaways keep the root; growth stays outside a sphere; shri
   CHECK(pts[4] == 0.3f);
 }
 
-TEST_CASE("roots lie on the scalp; the comb field separates the parting's sides", "[synth]") {
+TEST_CASE("roots lie on the scalp, the comb field separates the parting's sides", "[synth]") {
   const RootSampler sampler(head().scalp);
   Rng rng = make_rng(3, "roots");
   const HeadSdf& sdf = fine_sdf();
