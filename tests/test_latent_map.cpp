@@ -99,4 +99,7 @@ TEST_CASE("haar_data encode's latent store round-trips the maps", "[latent]") {
   haar::encode_dataset(d, f.scalp, *vae, "vae.safetensors", eo, torch::kCPU);
   CHECK(torch::equal(haar::LatentStore(eo.out).map(1).latents, store.map(1).latents));
   CHECK(std::filesystem::last_write_time(haar::latent_store_path(dir / "d.h5")) == before);
+  eo.out = dir / "." / "d.h5";  // the dataset itself is refused, and survives
+  CHECK_THROWS_WITH(haar::encode_dataset(d, f.scalp, *vae, "vae.safetensors", eo, torch::kCPU), Catch::Contains("the dataset itself"));
+  CHECK(haar::Dataset(dir / "d.h5").size() == 2);
 }

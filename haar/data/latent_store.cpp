@@ -40,6 +40,8 @@ EncodeReport encode_dataset(const Dataset& dataset, const ScalpMap& scalp, Stran
   report.hairstyles = dataset.size();
   const std::int64_t T = scalp.T, C = vae.options().latent;
   const fs::path out_path = options.out.empty() ? latent_store_path(dataset.path()) : options.out;
+  if (fs::exists(out_path) && fs::equivalent(out_path, dataset.path()))
+    throw ConfigError("encode: the output " + out_path.string() + " is the dataset itself; write the latent store to another file");
   if (out_path.has_parent_path()) fs::create_directories(out_path.parent_path());
   H5File out(out_path, H5File::Mode::Create);
   out.create_group("/maps");
