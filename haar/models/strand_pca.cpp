@@ -13,9 +13,7 @@ std::int64_t flat_size(const CodecOptions& o) { return 3 * static_cast<std::int6
 
 // Both halves hold the same two buffers, so either one saved alone still decodes/encodes.
 void register_basis(torch::nn::Module& m, const CodecOptions& o, torch::Tensor& mean, torch::Tensor& components) {
-  if (o.latent > flat_size(o))
-    throw ConfigError("model.latent: a pca codec has at most 3·(points−1) = " + std::to_string(flat_size(o)) + " directions, got " +
-                      std::to_string(o.latent));
+  if (const std::string why = pca_latent_problem(o.latent, o.points); !why.empty()) throw ConfigError("model.latent: " + why);
   mean = m.register_buffer("mean", torch::zeros({flat_size(o)}));
   components = m.register_buffer("components", torch::zeros({o.latent, flat_size(o)}));
 }
@@ -29,6 +27,12 @@ void copy_basis(torch::Tensor& mean, torch::Tensor& components, const StrandPcaB
 }
 
 }  // namespace
+
+std::string pca_latent_problem(int latent, int points) {
+  const int most = 3 * (points - 1);
+  if (latent <= most) return "";
+  return "a pca codec has at most 3·(points−1) = " + std::to_string(most) + " directions, got " + std::to_string(latent);
+}
 
 StrandPcaBasis fit_pca_basis(const torch::Tensor& points, int latent) {
   if (points.dim() != 2 || points.size(0) < 2) throw ShapeError("fit_pca_basis: expected [N ≥ 2, D] samples, got " + c10::str(points.sizes()));

@@ -6,6 +6,8 @@
 // Encoder and decoder share one basis, fitted in closed form by `fit_strand_pca` (no SGD).
 #include <torch/torch.h>
 
+#include <string>
+
 #include "haar/models/strand_codec.h"
 
 namespace haar {
@@ -16,6 +18,9 @@ struct StrandPcaBasis {
   torch::Tensor variance;    // [latent], the data's variance along each row
   double total_variance = 0;  // over all D directions: variance.sum() / total_variance is the share kept
 };
+
+// "" when a pca codec of `points` points can hold `latent` directions (at most 3·(points−1)), else why not.
+std::string pca_latent_problem(int latent, int points);
 
 // Principal directions of `points` [N, D] (rows are samples); accumulated in double over row chunks.
 // Each direction's largest-magnitude entry is made positive so the basis is deterministic.

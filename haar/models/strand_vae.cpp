@@ -22,8 +22,8 @@ StrandVAEOptions read_strand_vae_options(ConfigReader c) {
   o.decoder_width = c.get_in_range("decoder_width", o.decoder_width, 8, 8192);
   o.decoder_layers = c.get_in_range("decoder_layers", o.decoder_layers, 1, 64);
   o.input_scale = c.get_in_range("input_scale", o.input_scale, 1e-3, 1e6);
-  if (o.encoder == "pca" && o.latent > 3 * (o.points - 1))
-    c.fail("latent", "a pca codec has at most 3·(points−1) = " + std::to_string(3 * (o.points - 1)) + " directions, got " + std::to_string(o.latent));
+  if (o.encoder == "pca")
+    if (const std::string why = pca_latent_problem(o.latent, o.points); !why.empty()) c.fail("latent", why);
   c.finish();
   return o;
 }
