@@ -346,7 +346,7 @@ int main(int argc, char** argv) {
       spdlog::info("wrote {} strands, {} points to {}", s.num_strands(), s.num_points(), out);
     } else if (*info) {
       const Head h = load_configured_head(head_from(head_obj));
-      const HeadSdf sdf(h.mesh);
+      const HeadSdf sdf = load_or_build_head_sdf(h.mesh);
       for (const auto& f : inputs) print_info(f, read_reported(f, ro), &sdf);
     } else if (*head) {
       const Head h = build_default_head(hb);
@@ -374,7 +374,7 @@ int main(int argc, char** argv) {
       write_hair(out, s, wo);
       spdlog::info("\"{}\": {} strands grown in {:.2f} s ({:.3f} % of points inside the head) -> {}",
                    make_captions(a, common.seed, s_index, 1).front(), s.num_strands(), dt,
-                   100.0 * penetration_fraction(s, HeadSdf(h.mesh)), out);
+                   100.0 * penetration_fraction(s, load_or_build_head_sdf(h.mesh)), out);
     } else if (*scalp) {
       const Head h = load_configured_head(head_from(head_obj));
       const auto t0 = std::chrono::steady_clock::now();

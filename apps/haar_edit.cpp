@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
         strands > 0 ? load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, strands), head_fingerprint(head)) : ScalpMap{};
     fs::create_directories(out);
     const HeadLandmarks landmarks = head_landmarks(head);
-    const HeadSdf sdf(head.mesh);
+    const HeadSdf sdf = load_or_build_head_sdf(head.mesh);
     const torch::Tensor x_in = model.config().latents.normalise(in.latents, in.mask);
     const torch::Tensor m = in.mask.to(torch::kFloat);
     const auto masked_rms = [&](const torch::Tensor& a, const torch::Tensor& b) {

@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
     const Head head = load_configured_head(HeadConfig{});
     const int P = model.config().guide_resolution;
     const ScalpMap guides = guide_scalp(head, P);
-    const std::unique_ptr<HeadSdf> sdf = no_collide ? nullptr : std::make_unique<HeadSdf>(head.mesh);
+    const std::unique_ptr<HeadSdf> sdf = no_collide ? nullptr : std::make_unique<HeadSdf>(load_or_build_head_sdf(head.mesh));
 
     // One row per output: its condition, its label and its noise stream.
     TextCondition cond;

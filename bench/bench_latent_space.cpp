@@ -5,7 +5,8 @@
 //  3. the variance of model samples per principal direction, relative to the data's (1 = on the data's
 //     spread; ≫ 1 = off-manifold energy that decodes into kinks);
 //  4. the denoiser's error per σ in the top-16 and the remaining directions, against the data's spread,
-//     and with the null or another hairstyle's caption (how much the prompt informs the denoiser);
+//     and with the null or another hairstyle's caption (how much the prompt informs the denoiser); and
+//     per texture class, against the best Gaussian denoiser that knows the class;
 //  5. SDEdit from the references at rising σ_start: from which noise level on the texture is lost;
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
@@ -101,6 +102,17 @@ int main(int argc, char** argv) {
     const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell)
     const std::int64_t C = X.size(1);
     const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
+    const auto rows_of_texture = [&](int t) {
+      std::vector<std::int64_t> idx;
+      for (std::size_t r = 0; r < labels.size(); ++r)
+        if (labels[r] && static_cast<int>(labels[r]->texture) == t) idx.push_back(static_cast<std::int64_t>(r));
+      return idx;
+    };
+    // Covariance of a group's texels around the group's own mean map.
+    const auto residual_covariance = [&](const torch::Tensor& g) {
+      const torch::Tensor res = texels(g - g.mean(0, true));
+      return res.t().mm(res) / static_cast<double>(res.size(0));
+    };
     const Spectrum s = principal(texels(X));
     const torch::Tensor var = s.values / s.values.sum();
     std::printf("model %s, %lld reference hairstyles, %lld guide texels each\n", model_dir.c_str(), static_cast<long long>(X.size(0)),
@@ -169,14 +181,11 @@ int main(int argc, char** argv) {
         // strand manifold) is what samples miss.
         std::printf("Gaussian surrogate per texture class: decoded median curvature (1/m), class vs surrogate\n");
         for (int t = 0; t < 4; ++t) {
-          std::vector<std::int64_t> idx;
-          for (std::size_t r = 0; r < labels.size(); ++r)
-            if (labels[r] && static_cast<int>(labels[r]->texture) == t) idx.push_back(static_cast<std::int64_t>(r));
+          const std::vector<std::int64_t> idx = rows_of_texture(t);
           if (idx.size() < 8) continue;
           const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
           const torch::Tensor mean = g.mean(0, true);
-          const torch::Tensor res = texels(g - mean);
-          const torch::Tensor L = torch::linalg_cholesky(res.t().mm(res) / static_cast<double>(res.size(0)) + 1e-6 * torch::eye(C));
+          const torch::Tensor L = torch::linalg_cholesky(residual_covariance(g) + 1e-6 * torch::eye(C));
           std::vector<float> real, fake;
           torch::manual_seed(common.seed + static_cast<std::uint64_t>(t));
           for (std::size_t k = 0; k < std::min<std::size_t>(6, idx.size()); ++k) {
@@ -236,6 +245,35 @@ int main(int argc, char** argv) {
         std::printf("%8.2f %10.4f %10.4f %10.4f %10.4f %10.4f %10.4f\n", sigma, e.slice(0, 0, kTop).mean().sqrt().item<double>(),
                     e.slice(0, kTop).mean().sqrt().item<double>(), pd.slice(0, 0, kTop).mean().sqrt().item<double>(),
                     pd.slice(0, kTop).mean().sqrt().item<double>(), err(null).mean().sqrt().item<double>(), err(other).mean().sqrt().item<double>());
+      }
+      // Per texture class, the model's error against the best Gaussian denoiser that knows the class
+      // (N(class mean map, class covariance): error variance σ²λ/(λ+σ²) per eigen-direction λ). A model
+      // error near σ where this ceiling is far below it means the network has not learned what the class
+      // makes predictable; near the ceiling, the per-texel Gaussian is all the data offers.
+      std::printf("\nper texture class: model error with the true caption / best class-conditional Gaussian denoiser\n");
+      std::printf("%-8s %4s", "class", "n");
+      const std::vector<double> class_sigmas = {0.02, 0.1, 0.5};
+      for (double sg : class_sigmas) std::printf("   sigma %-4.2f model / gauss", sg);
+      std::printf("\n");
+      for (int t = 0; t < 4; ++t) {
+        const std::vector<std::int64_t> idx = rows_of_texture(t);
+        if (idx.size() < 8) continue;
+        const torch::Tensor g = X.index_select(0, torch::tensor(idx, torch::kLong));
+        const torch::Tensor lambda = torch::linalg_eigvalsh(residual_covariance(g)).clamp_min(0);
+        const std::int64_t m = std::min<std::int64_t>(8, g.size(0));
+        const torch::Tensor xc = g.slice(0, 0, m).to(device);
+        std::vector<std::string> cc;
+        for (std::int64_t r = 0; r < m; ++r) cc.push_back(captions[static_cast<std::size_t>(idx[static_cast<std::size_t>(r)])]);
+        const TextCondition tc = model.encode(cc);
+        std::printf("%-8s %4zu", to_string(static_cast<Texture>(t)).c_str(), idx.size());
+        for (double sg : class_sigmas) {
+          const torch::Tensor xn = xc + sg * torch::randn_like(xc);
+          const double model_err =
+              texels((model.net()->denoise(xn, torch::full({m}, sg, xc.options()), tc) - xc).cpu()).pow(2).mean().sqrt().item<double>();
+          const double gauss_err = (lambda * (sg * sg) / (lambda + sg * sg)).mean().sqrt().item<double>();
+          std::printf("   %12.4f / %.4f", model_err, gauss_err);
+        }
+        std::printf("\n");
       }
     }
 

@@ -22,6 +22,7 @@
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/head_config.h"
+#include "haar/geometry/mesh_query.h"
 #include "haar/render/strand_renderer.h"
 #include "haar/text/tokenizer.h"
 
@@ -101,6 +102,7 @@ int main(int argc, char** argv) {
       const Head head = load_configured_head({});
       const ScalpMap guides = guide_scalp(head, model.config().guide_resolution);
       const ScalpMap target = load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, strands), head_fingerprint(head));
+      const HeadSdf sdf = load_or_build_head_sdf(head.mesh);
       const double t_load = since(t0);
       auto t1 = Clock::now();
       const TextCondition c = model.encode({"long wavy hair with curtain bangs"});
@@ -115,25 +117,32 @@ int main(int argc, char** argv) {
       const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       const double t_guides = since(t1);
       t1 = Clock::now();
-      const Strands dense = upsample_hairstyle(*model.vae(), map, guides, target, {}, device, strands);
+      Strands dense = upsample_hairstyle(*model.vae(), map, guides, target, {}, device, strands);
       const double t_dense = since(t1);
       t1 = Clock::now();
-      write_hairstyle_files("out/bench/e2e", dense, guide_strands, map, head, {"data", "png"}, {{"prompt", "bench"}});
+      Strands pushed_guides = guide_strands;
+      push_out_of_head(pushed_guides, sdf);
+      push_out_of_head(dense, sdf);
+      const double t_push = since(t1);
+      t1 = Clock::now();
+      write_hairstyle_files("out/bench/e2e", dense, pushed_guides, map, head, {"data", "png"}, {{"prompt", "bench"}});
       const double t_write = since(t1);
       const double total = since(t0);
       j["haar_sample"] = {
-          {"load_s", t_load},   {"text_s", t_text}, {"denoise_s", t_denoise}, {"guides_s", t_guides},          {"upsample_decode_s", t_dense},
-          {"write_s", t_write}, {"total_s", total}, {"steps", steps},         {"strands", dense.num_strands()}};
+          {"load_s", t_load},     {"text_s", t_text},   {"denoise_s", t_denoise}, {"guides_s", t_guides}, {"upsample_decode_s", t_dense},
+          {"push_out_s", t_push}, {"write_s", t_write}, {"total_s", total},       {"steps", steps},       {"strands", dense.num_strands()}};
       rows.push_back({"haar_sample end to end (" + std::to_string(steps) + " steps, " + std::to_string(dense.num_strands()) + " strands)", total});
-      rows.push_back({"  · load model + scalp maps", t_load});
+      rows.push_back({"  · load model, scalp maps + head SDF", t_load});
       rows.push_back({"  · text encoding", t_text});
       rows.push_back({"  · denoising (CFG pair per step)", t_denoise});
       rows.push_back({"  · guide decoding", t_guides});
       rows.push_back({"  · upsampling + dense decoding", t_dense});
+      rows.push_back({"  · pushing strands out of the head", t_push});
       rows.push_back({"  · writing .data + PNG (3 views)", t_write});
 
       // The paper-config network (random weights: no trained one ships) in bf16, through the same
-      // sampling, upsampling and decoding; model loading is not part of this figure.
+      // sampling, upsampling, decoding (also bf16, as `haar_sample --precision bf16`) and push-out;
+      // model loading is not part of this figure.
       if (paper) {
         ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / "paper.yaml");
         const DiffusionModelConfig pc = read_diffusion_model_config(root.section("model", true));
@@ -156,7 +165,9 @@ int main(int argc, char** argv) {
         const torch::Tensor pz = sample_latents(*net, pcond, {0}, g);
         const double p_denoise = since(tp);
         tp = Clock::now();
-        const DecodedHairstyle ph = decode_hairstyle(model, pz[0], guides, target, {}, strands, nullptr);
+        model.vae()->set_decoder_precision(Precision::BF16);
+        const DecodedHairstyle ph = decode_hairstyle(model, pz[0], guides, target, {}, strands, &sdf);
+        model.vae()->set_decoder_precision(Precision::FP32);  // the rows below time fp32 decoding
         const double p_decode = since(tp);
         tp = Clock::now();
         write_hairstyle_files("out/bench/e2e_paper", ph.dense, ph.guides, ph.map, head, {"data", "png"}, {{"prompt", "bench"}});
@@ -167,7 +178,8 @@ int main(int argc, char** argv) {
                             " strands; excl. model load)",
                         p_total});
         rows.push_back({"  · denoising (CFG pair per step, bf16)", p_denoise});
-        rows.push_back({"  · text + decoding + upsampling + writing", p_text + p_decode + p_write});
+        const double rest = p_text + p_decode + p_write;
+        rows.push_back({fmt::format("  · text + decoding + upsampling + push-out + writing ({:.1f} % of the total)", 100 * rest / p_total), rest});
       }
 
       // Components on their own.
@@ -177,6 +189,7 @@ int main(int argc, char** argv) {
                         for (std::int64_t s = 0; s < lat.size(0); s += 8192)
                           model.vae()->decode(lat.slice(0, s, std::min<std::int64_t>(lat.size(0), s + 8192)));
                       })});
+      rows.push_back({"head SDF build (once per head; then read from the cache)", median_time(runs, [&] { HeadSdf built(head.mesh); })});
       const torch::Tensor sim = torch::ones({guides.T, guides.T});
       rows.push_back({"upsampling latents to " + std::to_string(target.num_valid()) + " texels (mixed)",
                       median_time(runs, [&] { upsample_latent_map(map, sim, target, {}); })});

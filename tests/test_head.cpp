@@ -382,6 +382,47 @@ TEST_CASE("MeshBvh agrees with brute force on a sphere", "[head]") {
   }
 }
 
+TEST_CASE("head SDF cache: built once, read back identical, rebuilt when damaged or for another mesh", "[head][cache]") {
+  const fs::path dir = temp_file("sdf_cache");
+  fs::remove_all(dir);
+  const TriMesh m = sphere(1.0, 12, 24);
+  const haar::HeadSdf fresh(m, 0.1f, 0.2f);
+  const std::filesystem::path file = haar::head_sdf_cache_path(dir, m, 0.1f, 0.2f);
+  const auto same = [&](const haar::HeadSdf& s) {
+    return s.values() == fresh.values() && s.dims() == fresh.dims() && s.origin() == fresh.origin() && s.voxel() == fresh.voxel();
+  };
+  REQUIRE(same(haar::load_or_build_head_sdf(m, dir, 0.1f, 0.2f)));
+  REQUIRE(std::filesystem::exists(file));
+  const auto size = std::filesystem::file_size(file);
+  const haar::HeadSdf loaded = haar::load_or_build_head_sdf(m, dir, 0.1f, 0.2f);
+  CHECK(same(loaded));
+  CHECK(loaded(Eigen::Vector3f(0.3f, 0.2f, 0.1f)) == fresh(Eigen::Vector3f(0.3f, 0.2f, 0.1f)));
+
+  // Damage is detected (checksum, size), the field rebuilt and the file rewritten.
+  {
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(std::streamoff(size - 8));
+    f.put('\x5a');
+  }
+  CHECK(same(haar::load_or_build_head_sdf(m, dir, 0.1f, 0.2f)));
+  std::filesystem::resize_file(file, size / 2);
+  CHECK(same(haar::load_or_build_head_sdf(m, dir, 0.1f, 0.2f)));
+  CHECK(std::filesystem::file_size(file) == size);
+
+  // Another mesh or grid gets its own file and its own field.
+  TriMesh moved = m;
+  moved.V.col(0).array() += 0.05f;
+  CHECK(haar::head_sdf_cache_path(dir, moved, 0.1f, 0.2f) != file);
+  CHECK(haar::head_sdf_cache_path(dir, m, 0.05f, 0.2f) != file);
+  CHECK(haar::load_or_build_head_sdf(moved, dir, 0.1f, 0.2f).values() == haar::HeadSdf(moved, 0.1f, 0.2f).values());
+
+  // Bad settings are refused as by the constructor; an unwritable cache only costs the cache.
+  CHECK_THROWS_AS(haar::load_or_build_head_sdf(m, dir, 0.f, 0.2f), haar::ShapeError);
+  write_text(dir / "blocker", "x");
+  CHECK(same(haar::load_or_build_head_sdf(m, dir / "blocker" / "sub", 0.1f, 0.2f)));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("HeadSdf matches the exact signed distance", "[head]") {
   const float voxel = 0.05f;
   std::mt19937 rng(3);

@@ -83,6 +83,36 @@ TEST_CASE("VAE shapes: roots stay at zero, bad shapes are refused", "[vae]") {
   }
 }
 
+TEST_CASE("bf16 decoding: the mlp decoder's layers in bf16, float32 out, the others unchanged", "[vae][bf16]") {
+  for (const char* dec : {"mlp", "siren"}) {
+    INFO(dec);
+    haar::StrandVAEOptions o;
+    o.decoder = dec;
+    torch::manual_seed(5);
+    haar::StrandVAE vae(o);
+    vae->eval();
+    torch::NoGradGuard no_grad;
+    for (auto& p : vae->parameters()) p.normal_(0, 0.05);  // the mlp's output layer starts at zero
+    const torch::Tensor z = torch::randn({64, 64});
+    const torch::Tensor ref = vae->decode(z);
+    vae->set_decoder_precision(haar::Precision::BF16);
+    const torch::Tensor low = vae->decode(z);
+    CHECK(low.scalar_type() == torch::kFloat);
+    CHECK(low.select(1, 0).abs().max().item<float>() == 0.f);
+    const double rel = ((low - ref).norm() / ref.norm()).item<double>();
+    if (std::string(dec) == "mlp") {
+      CHECK(rel > 1e-5);  // it did run in bf16
+      CHECK(rel < 2e-2);
+    } else {
+      CHECK(rel == 0.0);
+    }
+    // Back to fp32 (with the bf16-rounded weights, as the U-Net's set_precision).
+    vae->set_decoder_precision(haar::Precision::FP32);
+    for (const auto& p : vae->parameters()) CHECK(p.scalar_type() == torch::kFloat);
+    CHECK(((vae->decode(z) - ref).norm() / ref.norm()).item<double>() < 2e-2);
+  }
+}
+
 namespace {
 
 // N strands of 10 points whose points 1…9 lie on a 2-d affine plane of R²⁷: exactly representable

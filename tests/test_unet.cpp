@@ -116,6 +116,50 @@ TEST_CASE("pooled_context adds label_emb (laid out like time_embed) that feeds t
   CHECK((unet->forward(x, sigma, c1) - unet->forward(x, sigma, padded, pmask)).abs().max().item<float>() < 1e-4f);
 }
 
+TEST_CASE("norm_groups keeps the parameter layout and decides whether a GroupNorm sees each channel's scale", "[unet]") {
+  haar::UNetOptions o = tiny();
+  o.norm_groups = 1;
+  torch::manual_seed(4);
+  haar::UNet one(o);
+  torch::manual_seed(4);
+  haar::UNet ref(tiny());
+  const auto a = one->named_parameters(), b = ref->named_parameters();
+  REQUIRE(a.size() == b.size());
+  for (const auto& item : b) {
+    INFO(item.key());
+    REQUIRE(a.contains(item.key()));
+    CHECK(a[item.key()].sizes() == item.value().sizes());
+  }
+
+  // Scaling one channel ×10: the reference's 32 groups at 32 channels normalise it away (instance norm),
+  // one group keeps it, relative to the other channels.
+  const torch::Tensor x = torch::randn({1, 32, 8, 8});
+  torch::Tensor loud = x.clone();
+  loud.select(1, 0).mul_(10);
+  int norms = 0;
+  for (auto* net : {&one, &ref}) {
+    for (const auto& m : (*net)->modules()) {
+      auto* gn = m->as<haar::GroupNorm32Impl>();
+      if (!gn || gn->weight.size(0) != 32) continue;
+      ++norms;
+      const torch::Tensor quiet_out = gn->forward(x), loud_out = gn->forward(loud);
+      const double change = (loud_out.select(1, 0) - quiet_out.select(1, 0)).abs().max().item<double>();
+      if (net == &ref)
+        CHECK(change < 1e-3);
+      else
+        CHECK(change > 1.0);
+    }
+  }
+  CHECK(norms >= 4);
+
+  haar::UNetOptions read = haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 8\n", "u.yaml"));
+  CHECK(read.norm_groups == 8);
+  CHECK(haar::read_unet_options(haar::ConfigReader::from_string("in_channels: 4\n", "u.yaml")).norm_groups == 32);
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 3\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("norm_groups") && Catch::Contains("divide 32"));
+  CHECK_THROWS_AS(haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 64\n", "u.yaml")), haar::ConfigError);
+}
+
 TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet]") {
   const torch::Tensor e = haar::sigma_embedding(torch::tensor({2.f}), 320);
   CHECK(e.sizes() == torch::IntArrayRef({1, 320}));

@@ -20,7 +20,9 @@ std::string first_line(const std::string& s) {
 }  // namespace
 
 void add_precision_option(CLI::App& app, std::string& precision) {
-  app.add_option("--precision", precision, "U-Net inference precision: fp32 | bf16 (bf16 weights and layer activations; norms, softmax and the residual stream in fp32)")
+  app.add_option("--precision", precision,
+                 "Inference precision: fp32 | bf16 (U-Net: bf16 weights and layer activations, norms, softmax and the residual stream in fp32; mlp "
+                 "strand decoder: bf16 layers, segment sums in fp32)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();
 }

@@ -100,6 +100,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["context_dim"] = m.unet.context_dim;
   u["sigma_embedding"] = m.unet.quarter_log_sigma ? "quarter_log" : "raw";
   u["pooled_context"] = m.unet.pooled_context;
+  u["norm_groups"] = m.unet.norm_groups;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;

@@ -86,7 +86,11 @@ class DiffusionModel {
   torch::Device device() const { return device_; }
 
   // U-Net inference precision (unet.h); the text encoder and the VAE stay float32.
-  void set_precision(Precision p) { net_->unet->set_precision(p); }
+  // The U-Net's and the strand decoder's inference precision.
+  void set_precision(Precision p) {
+    net_->unet->set_precision(p);
+    vae_->set_decoder_precision(p);
+  }
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);

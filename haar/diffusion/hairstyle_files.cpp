@@ -2,6 +2,7 @@
 
 #include <ATen/Parallel.h>
 
+#include <future>
 #include <sstream>
 
 #include "haar/core/config.h"
@@ -37,16 +38,20 @@ std::vector<std::string> parse_output_formats(const std::string& list) {
 }
 
 Image hairstyle_preview(const Strands& hair, const Head& head, int size, const std::string& label) {
-  // The three views are independent renders: one per intra-op thread.
+  // The three views are independent single-threaded renders, so each gets a thread of its own: on two
+  // cores the three finish in about 1.5 view-times (at::parallel_for would run them in turn, since
+  // its OpenMP pragma is inert in code not compiled with -fopenmp). With --threads 1 they run in turn.
   const std::vector<View> which = {View::Front, View::Right, View::Back};
-  std::vector<Image> views(which.size());
-  at::parallel_for(0, static_cast<std::int64_t>(which.size()), 1, [&](std::int64_t begin, std::int64_t end) {
-    for (std::int64_t i = begin; i < end; ++i) {
-      RenderOptions o = preview_render_options(size);
-      o.view = which[static_cast<std::size_t>(i)];
-      views[static_cast<std::size_t>(i)] = render_hair(hair, &head.mesh, o);
-    }
-  });
+  const auto render_view = [&](View v) {
+    RenderOptions o = preview_render_options(size);
+    o.view = v;
+    return render_hair(hair, &head.mesh, o);
+  };
+  const auto policy = at::get_num_threads() > 1 ? std::launch::async : std::launch::deferred;
+  std::vector<std::future<Image>> pending;
+  for (View v : which) pending.push_back(std::async(policy, render_view, v));
+  std::vector<Image> views;
+  for (auto& f : pending) views.push_back(f.get());
   SheetOptions so;
   so.columns = 3;
   return contact_sheet(views, {label, "side", "back"}, so);

@@ -104,7 +104,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   const torch::Device device = model.device();
   const ScalpMap dense_scalp =
       load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, o.dense_strands), head_fingerprint(head));
-  const HeadSdf sdf(head.mesh);
+  const HeadSdf sdf = load_or_build_head_sdf(head.mesh);
   const HeadLandmarks landmarks = head_landmarks(head);
   fs::create_directories(out_dir);
 

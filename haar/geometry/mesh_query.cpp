@@ -1,15 +1,20 @@
 #include "haar/geometry/mesh_query.h"
 
+#include <spdlog/spdlog.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <string>
 #include <unordered_map>
 
+#include "haar/core/cache_file.h"
 #include "haar/core/error.h"
 #include "haar/geometry/strands.h"
 
@@ -308,12 +313,7 @@ float MeshBvh::signed_distance(const Eigen::Vector3f& p) const {
   return static_cast<float>(impl_->inside(q, h) ? -d : d);
 }
 
-HeadSdf::HeadSdf(const TriMesh& mesh, float voxel, float margin) {
-  if (!(voxel > 0) || !(margin >= 0))
-    throw ShapeError("HeadSdf: voxel must be > 0 and margin >= 0 (got " + std::to_string(voxel) + ", " +
-                     std::to_string(margin) + ")");
-  const MeshBvh bvh(mesh);
-  const MeshBvh::Impl& tree = *bvh.impl_;
+void HeadSdf::lay_out_grid(const TriMesh& mesh, float voxel, float margin) {
   voxel_ = voxel;
   inv_voxel_ = 1.f / voxel;
   const Eigen::Vector3f lo = mesh.V.colwise().minCoeff().transpose();
@@ -325,6 +325,14 @@ HeadSdf::HeadSdf(const TriMesh& mesh, float voxel, float margin) {
     origin_[a] = 0.5f * (lo[a] + hi[a]) - 0.5f * voxel * static_cast<float>(dims_[a] - 1);
     upper_[a] = origin_[a] + voxel * static_cast<float>(dims_[a] - 1);
   }
+}
+
+HeadSdf::HeadSdf(const TriMesh& mesh, float voxel, float margin) {
+  if (!(voxel > 0) || !(margin >= 0))
+    throw ShapeError("HeadSdf: voxel must be > 0 and margin >= 0 (got " + std::to_string(voxel) + ", " + std::to_string(margin) + ")");
+  const MeshBvh bvh(mesh);
+  const MeshBvh::Impl& tree = *bvh.impl_;
+  lay_out_grid(mesh, voxel, margin);
   const auto node = [&](int x, int y, int z) {
     return Vec3(origin_[0] + double(voxel) * x, origin_[1] + double(voxel) * y, origin_[2] + double(voxel) * z);
   };
@@ -403,6 +411,50 @@ HeadSdf::HeadSdf(const TriMesh& mesh, float voxel, float margin) {
         const double d = std::sqrt(h.dist2);
         values_[i] = static_cast<float>(tree.inside(p, h) ? -d : d);
       }
+}
+
+namespace {
+
+// Keys: the mesh's content hash and the grid's voxel and margin bits. Payload: f32 values[dims].
+CacheKey head_sdf_key(const TriMesh& mesh, float voxel, float margin) {
+  std::uint64_t h = fnv1a(mesh.V.data(), sizeof(float) * static_cast<std::size_t>(mesh.V.size()));
+  h = fnv1a(mesh.F.data(), sizeof(int) * static_cast<std::size_t>(mesh.F.size()), h);
+  std::uint32_t vb, mb;
+  std::memcpy(&vb, &voxel, sizeof vb);
+  std::memcpy(&mb, &margin, sizeof mb);
+  return {{'H', 'A', 'A', 'R', 'H', 'S', 'D', 'F'}, 1, {h, vb, mb}};
+}
+
+}  // namespace
+
+std::filesystem::path head_sdf_cache_path(const std::filesystem::path& cache_dir, const TriMesh& mesh, float voxel, float margin) {
+  const CacheKey key = head_sdf_key(mesh, voxel, margin);
+  char name[64];
+  std::snprintf(name, sizeof(name), "head_sdf_%016llx.bin",
+                static_cast<unsigned long long>(fnv1a(key.keys.data(), key.keys.size() * sizeof(std::uint64_t))));
+  return cache_dir / name;
+}
+
+HeadSdf load_or_build_head_sdf(const TriMesh& mesh, const std::filesystem::path& cache_dir, float voxel, float margin) {
+  const std::filesystem::path path = head_sdf_cache_path(cache_dir, mesh, voxel, margin);
+  const CacheKey key = head_sdf_key(mesh, voxel, margin);
+  if (mesh.num_faces() > 0 && voxel > 0 && margin >= 0) {
+    HeadSdf cached;
+    cached.lay_out_grid(mesh, voxel, margin);
+    const std::size_t nodes = static_cast<std::size_t>(cached.dims_.prod());
+    std::string why;
+    if (auto bytes = read_cache_file(path, key, nodes * sizeof(float), why)) {
+      cached.values_.resize(nodes);
+      std::memcpy(cached.values_.data(), bytes->data(), bytes->size());
+      return cached;
+    }
+    if (!why.empty()) spdlog::warn("head SDF cache {}: {}; rebuilding it", path.string(), why);
+  }
+  HeadSdf built(mesh, voxel, margin);  // validates the mesh and the grid settings
+  std::vector<char> payload(built.values_.size() * sizeof(float));
+  std::memcpy(payload.data(), built.values_.data(), payload.size());
+  write_cache_file(path, key, payload);
+  return built;
 }
 
 inline float HeadSdf::lookup(float x, float y, float z) const {

@@ -4,9 +4,11 @@
 // penetration metric over millions of strand points) cost one trilinear lookup each.
 #include <Eigen/Core>
 #include <cstddef>
+#include <filesystem>
 #include <memory>
 #include <vector>
 
+#include "haar/core/cache_file.h"
 #include "haar/geometry/mesh.h"
 
 namespace haar {
@@ -69,7 +71,10 @@ class HeadSdf {
   static constexpr int kCoarse = 4;        // the build first solves a grid this many voxels coarser
   static constexpr double kExactBand = 3;  // voxels from the surface within which node values are exact
 
+  HeadSdf() = default;  // for load_or_build_head_sdf, which fills it
   float lookup(float x, float y, float z) const;
+  void lay_out_grid(const TriMesh& mesh, float voxel, float margin);  // voxel_, dims_, origin_, upper_
+  friend HeadSdf load_or_build_head_sdf(const TriMesh&, const std::filesystem::path&, float, float);
 
   float voxel_ = 0.f, inv_voxel_ = 0.f;
   Eigen::Vector3f origin_ = Eigen::Vector3f::Zero();
@@ -77,6 +82,14 @@ class HeadSdf {
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
   std::vector<float> values_;
 };
+
+// HeadSdf(mesh, voxel, margin) read from a cache file in cache_dir (haar/core/cache_file.h), keyed by the
+// mesh's vertices and faces and the grid settings, or built and cached: building the default head's
+// field takes ~0.65 s on one core, reading it a few milliseconds. A corrupt or stale file is rebuilt
+// with a warning; an unwritable cache directory only warns.
+HeadSdf load_or_build_head_sdf(const TriMesh& mesh, const std::filesystem::path& cache_dir = default_cache_dir(), float voxel = 0.004f,
+                               float margin = 0.02f);
+std::filesystem::path head_sdf_cache_path(const std::filesystem::path& cache_dir, const TriMesh& mesh, float voxel = 0.004f, float margin = 0.02f);
 
 // Fraction of all strand points with a negative signed distance (inside the head); 0 for no points.
 double penetration_fraction(const Strands& strands, const HeadSdf& sdf);

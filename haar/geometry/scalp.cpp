@@ -6,13 +6,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <optional>
 #include <string>
 
-#include "haar/core/atomic_file.h"
+#include "haar/core/cache_file.h"
 #include "haar/core/error.h"
 
 namespace fs = std::filesystem;
@@ -130,18 +128,13 @@ void rasterize_face(const Corners& c, std::int32_t f, ScalpMap& map) {
   }
 }
 
-// ---- cache file ------------------------------------------------------------------------------------
-// Layout (native byte order; a foreign-endian file fails the version check and is rebuilt):
-//   "HAARSCLP", u32 version, u32 T, u32 num_faces, u64 head fingerprint, u64 scalp hash, u64 payload hash,
-//   payload: i32 face[T*T], f32 roots[T*T][3], f32 frames[F][3][3] (row-major).
-constexpr char kMagic[8] = {'H', 'A', 'A', 'R', 'S', 'C', 'L', 'P'};
-constexpr std::uint32_t kCacheVersion = 1;
-constexpr std::size_t kHeaderBytes = sizeof(kMagic) + 3 * sizeof(std::uint32_t) + 3 * sizeof(std::uint64_t);
+// ---- cache file (haar/core/cache_file.h) -------------------------------------------------------------
+// Keys: T, number of faces, head fingerprint, scalp hash. Payload: i32 face[T*T], f32 roots[T*T][3],
+// f32 frames[F][3][3] (row-major).
+constexpr std::uint32_t kCacheVersion = 2;
 
-std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = 0xCBF29CE484222325ull) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 0x100000001B3ull;
-  return h;
+CacheKey cache_key(int T, std::size_t faces, std::uint64_t fingerprint, std::uint64_t shash) {
+  return {{'H', 'A', 'A', 'R', 'S', 'C', 'L', 'P'}, kCacheVersion, {static_cast<std::uint64_t>(T), faces, fingerprint, shash}};
 }
 
 // Content hash of the scalp, so a cache written for another scalp under the same fingerprint is stale.
@@ -156,90 +149,46 @@ std::size_t payload_bytes(int T, std::size_t faces) {
   return texels * (sizeof(std::int32_t) + 3 * sizeof(float)) + faces * 9 * sizeof(float);
 }
 
-template <class V>
-void put(std::vector<char>& buf, std::size_t& at, const V& v) {
-  std::memcpy(buf.data() + at, &v, sizeof(V));
-  at += sizeof(V);
-}
-template <class V>
-V get(const std::vector<char>& buf, std::size_t& at) {
-  V v;
-  std::memcpy(&v, buf.data() + at, sizeof(V));
-  at += sizeof(V);
-  return v;
-}
-
-void write_payload(const ScalpMap& map, std::vector<char>& buf, std::size_t at) {
-  std::memcpy(buf.data() + at, map.face.data(), map.face.size() * sizeof(std::int32_t));
+std::vector<char> encode(const ScalpMap& map) {
+  std::vector<char> buf(payload_bytes(map.T, map.frames.size()));
+  char* at = buf.data();
+  std::memcpy(at, map.face.data(), map.face.size() * sizeof(std::int32_t));
   at += map.face.size() * sizeof(std::int32_t);
-  std::memcpy(buf.data() + at, map.roots.data(), static_cast<std::size_t>(map.roots.size()) * sizeof(float));
+  std::memcpy(at, map.roots.data(), static_cast<std::size_t>(map.roots.size()) * sizeof(float));
   at += static_cast<std::size_t>(map.roots.size()) * sizeof(float);
-  for (const auto& R : map.frames)
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) put(buf, at, R(r, c));
-}
-
-std::vector<char> encode(const ScalpMap& map, std::uint64_t fingerprint, std::uint64_t shash) {
-  std::vector<char> buf(kHeaderBytes + payload_bytes(map.T, map.frames.size()));
-  write_payload(map, buf, kHeaderBytes);
-  std::size_t at = 0;
-  for (char ch : kMagic) put(buf, at, ch);
-  put(buf, at, kCacheVersion);
-  put(buf, at, static_cast<std::uint32_t>(map.T));
-  put(buf, at, static_cast<std::uint32_t>(map.frames.size()));
-  put(buf, at, fingerprint);
-  put(buf, at, shash);
-  put(buf, at, fnv1a(buf.data() + kHeaderBytes, buf.size() - kHeaderBytes));
+  for (const auto& R : map.frames) {
+    const Eigen::Matrix<float, 3, 3, Eigen::RowMajor> row_major = R;
+    std::memcpy(at, row_major.data(), 9 * sizeof(float));
+    at += 9 * sizeof(float);
+  }
   return buf;
 }
 
-// Decodes a cache file, or returns nullopt with the reason in `why`.
-std::optional<ScalpMap> decode(const std::vector<char>& buf, int T, std::size_t faces, std::uint64_t fingerprint,
-                               std::uint64_t shash, std::string& why) {
-  const auto fail = [&](std::string reason) {
-    why = std::move(reason);
-    return std::nullopt;
-  };
-  const std::size_t expected = kHeaderBytes + payload_bytes(T, faces);
-  if (buf.size() != expected)
-    return fail("size " + std::to_string(buf.size()) + " bytes, expected " + std::to_string(expected));
-  if (std::memcmp(buf.data(), kMagic, sizeof(kMagic)) != 0) return fail("bad magic");
-  std::size_t at = sizeof(kMagic);
-  if (get<std::uint32_t>(buf, at) != kCacheVersion) return fail("unsupported version");
-  if (get<std::uint32_t>(buf, at) != static_cast<std::uint32_t>(T)) return fail("resolution mismatch");
-  if (get<std::uint32_t>(buf, at) != faces) return fail("face count mismatch (stale)");
-  if (get<std::uint64_t>(buf, at) != fingerprint) return fail("fingerprint mismatch");
-  if (get<std::uint64_t>(buf, at) != shash) return fail("written for another scalp mesh (stale)");
-  if (get<std::uint64_t>(buf, at) != fnv1a(buf.data() + kHeaderBytes, buf.size() - kHeaderBytes))
-    return fail("checksum mismatch");
-
+// A payload that read_cache_file accepted; nullopt (with why) if its face ids are out of range.
+std::optional<ScalpMap> decode(const std::vector<char>& buf, int T, std::size_t faces, std::string& why) {
   ScalpMap map;
   map.T = T;
   const auto texels = static_cast<std::size_t>(T) * static_cast<std::size_t>(T);
+  const char* at = buf.data();
   map.face.resize(texels);
-  std::memcpy(map.face.data(), buf.data() + at, texels * sizeof(std::int32_t));
+  std::memcpy(map.face.data(), at, texels * sizeof(std::int32_t));
   at += texels * sizeof(std::int32_t);
   map.roots.resize(static_cast<Eigen::Index>(texels), 3);
-  std::memcpy(map.roots.data(), buf.data() + at, texels * 3 * sizeof(float));
+  std::memcpy(map.roots.data(), at, texels * 3 * sizeof(float));
   at += texels * 3 * sizeof(float);
   map.frames.resize(faces);
-  for (auto& R : map.frames)
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) R(r, c) = get<float>(buf, at);
+  for (auto& R : map.frames) {
+    Eigen::Matrix<float, 3, 3, Eigen::RowMajor> row_major;
+    std::memcpy(row_major.data(), at, 9 * sizeof(float));
+    at += 9 * sizeof(float);
+    R = row_major;
+  }
   for (std::int32_t f : map.face)
-    if (f < -1 || f >= static_cast<std::int32_t>(faces)) return fail("face id out of range");
+    if (f < -1 || f >= static_cast<std::int32_t>(faces)) {
+      why = "face id out of range";
+      return std::nullopt;
+    }
   return map;
-}
-
-std::optional<std::vector<char>> read_all(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return std::nullopt;
-  return std::vector<char>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-fs::path env_path(const char* name) {
-  const char* v = std::getenv(name);
-  return (v && *v) ? fs::path(v) : fs::path();
 }
 
 void check_resolution(int T) {
@@ -311,13 +260,6 @@ ScalpMap rasterize_scalp(const TriMesh& scalp, int T) {
   return map;
 }
 
-fs::path default_cache_dir() {
-  if (fs::path p = env_path("HAAR_CACHE_DIR"); !p.empty()) return p;
-  if (fs::path p = env_path("XDG_CACHE_HOME"); !p.empty()) return p / "haar";
-  if (fs::path p = env_path("HOME"); !p.empty()) return p / ".cache" / "haar";
-  return fs::temp_directory_path() / "haar-cache";
-}
-
 fs::path scalp_map_cache_path(const fs::path& cache_dir, std::uint64_t head_fingerprint, int T) {
   char name[64];
   std::snprintf(name, sizeof(name), "scalp_map_%016llx_T%d.bin", static_cast<unsigned long long>(head_fingerprint), T);
@@ -328,20 +270,14 @@ ScalpMap load_or_build_scalp_map(const TriMesh& scalp, int T, std::uint64_t head
                                  const fs::path& cache_dir) {
   check_resolution(T);
   const fs::path path = scalp_map_cache_path(cache_dir, head_fingerprint, T);
-  const std::uint64_t shash = scalp_hash(scalp);
-  if (auto bytes = read_all(path)) {
-    std::string why;
-    if (auto map = decode(*bytes, T, static_cast<std::size_t>(scalp.num_faces()), head_fingerprint, shash, why))
-      return std::move(*map);
-    spdlog::warn("scalp map cache {}: {}; rebuilding it", path.string(), why);
-  }
+  const auto faces = static_cast<std::size_t>(scalp.num_faces());
+  const CacheKey key = cache_key(T, faces, head_fingerprint, scalp_hash(scalp));
+  std::string why;
+  if (auto bytes = read_cache_file(path, key, payload_bytes(T, faces), why))
+    if (auto map = decode(*bytes, T, faces, why)) return std::move(*map);
+  if (!why.empty()) spdlog::warn("scalp map cache {}: {}; rebuilding it", path.string(), why);
   ScalpMap map = rasterize_scalp(scalp, T);
-  try {
-    const std::vector<char> buf = encode(map, head_fingerprint, shash);
-    write_file_atomic(path, [&](std::ostream& os) { os.write(buf.data(), static_cast<std::streamsize>(buf.size())); });
-  } catch (const std::exception& e) {  // IoError or filesystem_error: the cache is only an optimisation
-    spdlog::warn("cannot write scalp map cache {}: {}", path.string(), e.what());
-  }
+  write_cache_file(path, key, encode(map));
   return map;
 }
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "haar/core/cache_file.h"
 #include "haar/geometry/mesh.h"
 #include "haar/geometry/strands.h"
 
@@ -44,9 +45,6 @@ std::vector<Eigen::Matrix3f> face_frames(const TriMesh& scalp);
 // Rasterises the scalp's UV triangles onto a T×T grid (2 ≤ T ≤ 1024). A texel on an edge shared by
 // several faces, or covered by overlapping faces, belongs to the lowest face index.
 ScalpMap rasterize_scalp(const TriMesh& scalp, int T);
-
-// $HAAR_CACHE_DIR, else $XDG_CACHE_HOME/haar, else ~/.cache/haar.
-std::filesystem::path default_cache_dir();
 
 // Cache file of the map for (head_fingerprint, T) inside cache_dir.
 std::filesystem::path scalp_map_cache_path(const std::filesystem::path& cache_dir, std::uint64_t head_fingerprint,

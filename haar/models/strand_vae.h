@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "haar/core/precision.h"
 #include "haar/models/strand_codec.h"
 
 namespace haar {
@@ -50,6 +51,13 @@ class StrandVAEImpl : public torch::nn::Module {
   // share of the strands' variance the latent keeps.
   double fit_pca(const torch::Tensor& strands);
   bool is_pca() const { return options_.encoder == "pca"; }
+
+  // bf16: the mlp decoder's weights and layer activations in bfloat16 (3× faster on CPUs with AMX;
+  // ≈ 0.2 mm mean point error for the cpu VAE); decode() still sums the segments and returns float32.
+  // The others stay float32: siren's sin(30·x) needs more than bf16's 8 bits, and pca is a single
+  // matmul already (its bf16-rounded mean strand would shift every strand alike). The encoder is never cast;
+  // back to fp32, the decoder keeps its bf16-rounded weights (as UNetImpl::set_precision).
+  void set_decoder_precision(Precision p);
 
   const StrandVAEOptions& options() const { return options_; }
 

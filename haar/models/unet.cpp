@@ -15,7 +15,7 @@ namespace {
 
 namespace nn = torch::nn;
 
-GroupNorm32 group_norm(int channels, double eps = 1e-5) { return GroupNorm32(32, channels, eps); }
+GroupNorm32 group_norm(int groups, int channels, double eps = 1e-5) { return GroupNorm32(groups, channels, eps); }
 
 PackedConv2d conv(int in, int out, int k, int stride = 1) { return PackedConv2d(in, out, k, stride); }
 
@@ -27,12 +27,12 @@ void zero_parameters(M& m) {
 
 // Keys: in_layers.{0: GN, 2: conv}, emb_layers.1, out_layers.{0: GN, 3: conv (zero-init)}, skip_connection.
 struct ResBlockImpl : nn::Module {
-  ResBlockImpl(int in, int out, int emb_dim) {
-    in_layers = register_module("in_layers", nn::Sequential(group_norm(in), nn::SiLU(), conv(in, out, 3)));
+  ResBlockImpl(int in, int out, int emb_dim, int groups) {
+    in_layers = register_module("in_layers", nn::Sequential(group_norm(groups, in), nn::SiLU(), conv(in, out, 3)));
     emb_layers = register_module("emb_layers", nn::Sequential(nn::SiLU(), nn::Linear(emb_dim, out)));
     auto last = conv(out, out, 3);
     zero_parameters(last);
-    out_layers = register_module("out_layers", nn::Sequential(group_norm(out), nn::SiLU(), nn::Dropout(0.0), last));
+    out_layers = register_module("out_layers", nn::Sequential(group_norm(groups, out), nn::SiLU(), nn::Dropout(0.0), last));
     if (in != out) skip = register_module("skip_connection", conv(in, out, 1));
   }
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& emb) {
@@ -68,8 +68,8 @@ TORCH_MODULE(BasicTransformerBlock);
 
 // Keys norm (GroupNorm eps 1e-6), proj_in (1x1 conv), transformer_blocks.N, proj_out (1x1 conv, zero-init).
 struct SpatialTransformerImpl : nn::Module {
-  SpatialTransformerImpl(int channels, int heads, int depth, int context_dim) {
-    norm = register_module("norm", group_norm(channels, 1e-6));
+  SpatialTransformerImpl(int channels, int heads, int depth, int context_dim, int groups) {
+    norm = register_module("norm", group_norm(groups, channels, 1e-6));
     proj_in = register_module("proj_in", conv(channels, channels, 1));
     transformer_blocks = register_module("transformer_blocks", nn::ModuleList());
     for (int i = 0; i < depth; ++i) transformer_blocks->push_back(BasicTransformerBlock(channels, heads, context_dim));
@@ -108,13 +108,13 @@ TORCH_MODULE(Upsample);
 
 using Ctx = const torch::Tensor&;
 
-void add_resblock(EmbedSequential& seq, int in, int out, int emb_dim) {
-  ResBlock rb(in, out, emb_dim);
+void add_resblock(EmbedSequential& seq, const UNetOptions& o, int in, int out, int emb_dim) {
+  ResBlock rb(in, out, emb_dim, o.norm_groups);
   seq->add(rb.ptr(), [rb](Ctx x, Ctx emb, Ctx, Ctx) mutable { return rb->forward(x, emb); });
 }
 
 void add_transformer(EmbedSequential& seq, const UNetOptions& o, int channels) {
-  SpatialTransformer st(channels, o.num_heads, o.transformer_depth, o.context_dim);
+  SpatialTransformer st(channels, o.num_heads, o.transformer_depth, o.context_dim, o.norm_groups);
   seq->add(st.ptr(), [st](Ctx x, Ctx, Ctx c, Ctx m) mutable { return st->forward(x, c, m); });
 }
 
@@ -160,6 +160,8 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.context_dim = c.get_in_range("context_dim", o.context_dim, 1, 16384);
   o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
   o.pooled_context = c.get("pooled_context", o.pooled_context);
+  o.norm_groups = c.get_in_range("norm_groups", o.norm_groups, 1, 32);
+  if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
     if (m < 1 || (m * o.model_channels) % 32)
@@ -193,7 +195,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
     for (int r = 0; r < o.num_res_blocks; ++r) {
       EmbedSequential block;
       const int out = o.channel_mult[static_cast<std::size_t>(level)] * mc;
-      add_resblock(block, ch, out, emb_dim);
+      add_resblock(block, o, ch, out, emb_dim);
       ch = out;
       if (attends(ds)) add_transformer(block, o, ch);
       input_blocks->push_back(block);
@@ -210,9 +212,9 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   }
 
   middle_block = register_module("middle_block", EmbedSequential());
-  add_resblock(middle_block, ch, ch, emb_dim);
+  add_resblock(middle_block, o, ch, ch, emb_dim);
   add_transformer(middle_block, o, ch);
-  add_resblock(middle_block, ch, ch, emb_dim);
+  add_resblock(middle_block, o, ch, ch, emb_dim);
 
   output_blocks = register_module("output_blocks", nn::ModuleList());
   for (int level = levels - 1; level >= 0; --level) {
@@ -221,7 +223,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
       const int skip = skips.back();
       skips.pop_back();
       const int out = o.channel_mult[static_cast<std::size_t>(level)] * mc;
-      add_resblock(block, ch + skip, out, emb_dim);
+      add_resblock(block, o, ch + skip, out, emb_dim);
       ch = out;
       if (attends(ds)) add_transformer(block, o, ch);
       if (level > 0 && r == o.num_res_blocks) {
@@ -234,7 +236,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   }
   PackedConv2d last = conv(mc, o.out_channels, 3);
   zero_parameters(last);
-  out = register_module("out", nn::Sequential(group_norm(mc), nn::SiLU(), last));
+  out = register_module("out", nn::Sequential(group_norm(o.norm_groups, mc), nn::SiLU(), last));
 }
 
 torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask) {
@@ -269,12 +271,6 @@ void UNetImpl::set_precision(Precision p) {
   cast_keeping_norms_fp32(*this, p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat);
   // Only bf16 gains from packing everywhere; in fp32 it is faster at 8×8 but slower at 32×32.
   set_conv_packing(*this, p == Precision::BF16);
-}
-
-Precision precision_from_string(const std::string& s) {
-  if (s == "fp32") return Precision::FP32;
-  if (s == "bf16") return Precision::BF16;
-  throw ConfigError("precision '" + s + "': use fp32 or bf16");
 }
 
 void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema) {

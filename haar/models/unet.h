@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "haar/core/precision.h"
+
 namespace haar {
 
 class ConfigReader;
@@ -28,6 +30,11 @@ struct UNetOptions {
   // the σ embedding: every ResBlock then sees the prompt, not only the SpatialTransformers (the pooled
   // text embedding of Imagen and SDXL). Off in the reference, whose weights have no label_emb.
   bool pooled_context = false;
+  // Groups of every GroupNorm. The reference's 32 make the 32-channel full-resolution stage of small
+  // networks an instance norm: each channel is rescaled to unit variance over the map, so no nonlinear
+  // path can see how much energy a latent direction carries, i.e. whether it holds noise or strand
+  // detail. Fewer groups keep the channels' relative scales. Parameter shapes do not depend on it.
+  int norm_groups = 32;
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -50,8 +57,6 @@ TORCH_MODULE(EmbedSequential);
 // GroupNorm/LayerNorm and softmax in float32 (norm32.h, attention.cpp), keeps the residual stream and
 // the skips in float32, and on CPU keeps the convolution weights pre-packed for oneDNN (packed_conv.h).
 // Training stays float32.
-enum class Precision { FP32, BF16 };
-Precision precision_from_string(const std::string& s);  // "fp32" | "bf16"; ConfigError otherwise
 
 class UNetImpl : public torch::nn::Module {
  public:
