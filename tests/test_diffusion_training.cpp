@@ -1,6 +1,9 @@
 // The diffusion pipeline end to end at toy size: encode a tiny dataset → train_diffusion a few steps →
 // load the model directory → sample (seeded, per-sample streams) → upsample → decode → files. Plus the
 // training program's resume and its clear errors.
+#include <ATen/Parallel.h>
+
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -150,7 +153,16 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(haar::penetration_fraction(inside, sdf) == 1.0);
   CHECK(haar::push_out_of_head(inside, sdf) == 2);
   CHECK(haar::penetration_fraction(inside, sdf) == 0.0);
-  haar::push_out_of_head(pushed, sdf);
+  // Split over threads or not, the push-out moves the same points to the same places.
+  haar::Strands serial = dense;
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  const std::size_t moved_serial = haar::push_out_of_head(serial, sdf);
+  at::set_num_threads(std::max(2, threads));
+  CHECK(haar::push_out_of_head(pushed, sdf) == moved_serial);
+  at::set_num_threads(threads);
+  CHECK(moved_serial > 0);
+  CHECK(pushed.raw_points() == serial.raw_points());
   CHECK(haar::penetration_fraction(pushed, sdf) == 0.0);
   const auto files = haar::write_hairstyle_files(t.dir / "out" / "s0", dense, guide_strands, map, t.head, {"data", "ply", "png"},
                                                  {{"prompt", "long wavy hair"}});

@@ -1,14 +1,18 @@
 #include "haar/diffusion/generate.h"
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <ATen/Parallel.h>
+
+#include <algorithm>
+#include <future>
 
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
 #include "haar/data/synth_shrinkwrap.h"
-#include "haar/geometry/mesh_query.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edm.h"
 #include "haar/diffusion/upsample.h"
+#include "haar/geometry/mesh_query.h"
 
 namespace haar {
 
@@ -81,7 +85,19 @@ torch::Tensor invert_latents(HaarDiffusionImpl& net, const torch::Tensor& x0, co
 std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance) {
   // The SDF grid covers the head plus a margin wider than any clearance: outside it no point is near.
   const Eigen::AlignedBox3f region(sdf.origin(), sdf.origin() + (sdf.dims() - Eigen::Vector3i::Ones()).cast<float>() * sdf.voxel());
-  return shrinkwrap(hair.raw_points().data(), hair.num_points(), sdf, clearance, region);
+  // Points move independently, so they are split over the intra-op threads (10 M points of 100k
+  // strands take ~0.2 s on one core).
+  float* xyz = hair.raw_points().data();
+  const std::size_t n = hair.num_points(), parts = static_cast<std::size_t>(std::max(1, at::get_num_threads()));
+  std::vector<std::future<std::size_t>> jobs;
+  for (std::size_t k = 0; k < parts; ++k) {
+    const std::size_t begin = n * k / parts, end = n * (k + 1) / parts;
+    jobs.push_back(std::async(parts > 1 ? std::launch::async : std::launch::deferred,
+                              [=, &sdf] { return shrinkwrap(xyz + 3 * begin, end - begin, sdf, clearance, region); }));
+  }
+  std::size_t moved = 0;
+  for (auto& j : jobs) moved += j.get();
+  return moved;
 }
 
 ScalpMap guide_scalp(const Head& head, int P) { return load_or_build_scalp_map(head.scalp, P, head_fingerprint(head)); }

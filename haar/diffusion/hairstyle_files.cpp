@@ -2,6 +2,7 @@
 
 #include <ATen/Parallel.h>
 
+#include <algorithm>
 #include <future>
 #include <sstream>
 
@@ -62,6 +63,14 @@ std::vector<fs::path> write_hairstyle_files(const fs::path& stem, const Strands&
                                             const std::map<std::string, std::string>& metadata) {
   std::vector<fs::path> written;
   const auto with_ext = [&](const std::string& suffix) { return fs::path(stem.string() + suffix); };
+  // The preview renders while the strand files are written.
+  std::future<Image> preview;
+  if (std::find(formats.begin(), formats.end(), "png") != formats.end()) {
+    const auto it = metadata.find("prompt");
+    const std::string label = it == metadata.end() ? stem.filename().string() : it->second;
+    preview = std::async(at::get_num_threads() > 1 ? std::launch::async : std::launch::deferred,
+                         [&dense, &head, label] { return hairstyle_preview(dense, head, 512, label); });
+  }
   for (const std::string& f : formats) {
     if (f == "png") continue;
     const fs::path p = with_ext("." + f);
@@ -76,10 +85,9 @@ std::vector<fs::path> write_hairstyle_files(const fs::path& stem, const Strands&
   meta["haar.kind"] = "latent_map";
   write_safetensors(lp, {{"latents", latents.latents.to(torch::kCPU, torch::kFloat)}, {"mask", latents.mask.to(torch::kCPU, torch::kUInt8)}}, meta);
   written.push_back(lp);
-  if (std::find(formats.begin(), formats.end(), "png") != formats.end()) {
+  if (preview.valid()) {
     const fs::path pp = with_ext(".png");
-    const auto it = metadata.find("prompt");
-    write_png(pp, hairstyle_preview(dense, head, 512, it == metadata.end() ? stem.filename().string() : it->second));
+    write_png(pp, preview.get());
     written.push_back(pp);
   }
   return written;
