@@ -415,7 +415,8 @@ HeadSdf::HeadSdf(const TriMesh& mesh, float voxel, float margin) {
 
 namespace {
 
-// Keys: the mesh's content hash and the grid's voxel and margin bits. Payload: f32 values[dims].
+// Keys: the mesh's content hash and the grid's voxel and margin bits. Payload: f32 values[dims]. The version
+// (1) must change whenever the construction above changes what it computes.
 CacheKey head_sdf_key(const TriMesh& mesh, float voxel, float margin) {
   std::uint64_t h = fnv1a(mesh.V.data(), sizeof(float) * static_cast<std::size_t>(mesh.V.size()));
   h = fnv1a(mesh.F.data(), sizeof(int) * static_cast<std::size_t>(mesh.F.size()), h);
