@@ -85,8 +85,8 @@ class DiffusionModel {
   StrandVAE& vae() { return vae_; }
   torch::Device device() const { return device_; }
 
-  // U-Net inference precision (unet.h); the text encoder and the VAE stay float32.
-  // The U-Net's and the strand decoder's inference precision.
+  // Inference precision of the U-Net (unet.h) and of the strand decoder (strand_vae.h); the text
+  // encoder and the strand encoder stay float32.
   void set_precision(Precision p) {
     net_->unet->set_precision(p);
     vae_->set_decoder_precision(p);
