@@ -1,15 +1,19 @@
 // Strand VAE speed: decoding throughput of the fast (MLP), reference (SIREN) and linear (PCA) decoders on 100k
-// strands, batched, side by side in one run; and the time of one training step of the cpu preset.
+// strands, batched, side by side in one run; and the time of one training step of the cpu preset. With a
+// trained VAE and a latent store of it (--vae, --latents): the MLP decoder in fp32 against bf16
+// (`--precision bf16` of the inference tools) on real latents, time and point error.
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cstdio>
 
+#include "bench_util.h"
 #include "haar/core/app.h"
+#include "haar/core/error.h"
 #include "haar/core/runtime.h"
+#include "haar/data/latent_store.h"
 #include "haar/models/strand_loss.h"
 #include "haar/models/strand_vae.h"
-#include "bench_util.h"
 
 using namespace haar;
 using namespace haar::bench;
@@ -53,6 +57,44 @@ double quick_train_error(const std::string& decoder, const torch::Tensor& train,
   return (vae->decode(vae->encode(val).first) - val).norm(2, 2).slice(1, 1).mean().item<double>() * 1000.0;
 }
 
+// The first `strands` latents of a store (every map's in-scalp texels, in order), [N, latent].
+torch::Tensor store_latents(const std::string& path, std::int64_t strands) {
+  const LatentStore store(path);
+  std::vector<torch::Tensor> parts;
+  std::int64_t n = 0;
+  for (std::size_t i = 0; i < store.size() && n < strands; ++i) {
+    const auto m = store.map(i);
+    parts.push_back(m.latents.reshape({m.latents.size(0), -1}).t().index({m.mask.reshape({-1}).to(torch::kBool)}).to(torch::kFloat));
+    n += parts.back().size(0);
+  }
+  return torch::cat(parts).slice(0, 0, strands).contiguous();
+}
+
+// fp32 against bf16 decoding of the same latents with a trained mlp decoder.
+void compare_bf16(const std::string& vae_path, const std::string& latents, std::int64_t strands, std::int64_t chunk) {
+  torch::InferenceMode guard;
+  const torch::Tensor z = store_latents(latents, strands);
+  const auto decode_all = [&](StrandVAE& vae, double& seconds) {
+    vae->decode(z.slice(0, 0, std::min(chunk, z.size(0))));  // warm-up
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<torch::Tensor> out;
+    for (const torch::Tensor& c : z.split(chunk)) out.push_back(vae->decode(c));
+    seconds = since(t0);
+    return torch::cat(out);
+  };
+  StrandVAE fp32 = load_strand_vae(vae_path), bf16 = load_strand_vae(vae_path);
+  fp32->eval();
+  bf16->eval();
+  bf16->set_decoder_precision(Precision::BF16);
+  double t32 = 0, t16 = 0;
+  const torch::Tensor a = decode_all(fp32, t32), b = decode_all(bf16, t16);
+  const torch::Tensor err = (a - b).norm(2, -1).slice(1, 1) * 1000.0;  // mm, roots excluded (always 0)
+  const double p95 = std::get<0>(err.flatten().kthvalue(static_cast<std::int64_t>(0.95 * static_cast<double>(err.numel())))).item<double>();
+  std::printf("%lld real latents, %s decoder: fp32 %.3f s, bf16 %.3f s (%.2fx); bf16 point error mean %.3f mm, p95 %.3f, max %.3f, tips %.3f\n",
+              static_cast<long long>(z.size(0)), fp32->options().decoder.c_str(), t32, t16, t32 / t16, err.mean().item<double>(), p95,
+              err.max().item<double>(), err.select(1, -1).mean().item<double>());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -70,8 +112,12 @@ int main(int argc, char** argv) {
   app.add_option("--compare-pool", pool_dir, "Run dir of train_vae (pool_train.pt, pool_val.pt): also train conv+mlp and "
                                             "conv+siren for --compare-steps on the same batches and compare held-out error");
   app.add_option("--compare-steps", compare_steps, "Training steps of the accuracy comparison")->capture_default_str();
+  std::string vae_path, latents;
+  app.add_option("--vae", vae_path, "A trained VAE (vae.safetensors): with --latents, also compare its decoder in fp32 and bf16");
+  app.add_option("--latents", latents, "A latent store encoded with --vae (haar_data encode), e.g. out/data/synth_train.latents.h5");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    if (vae_path.empty() != latents.empty()) throw ConfigError("--vae and --latents go together: the store must be encoded with that VAE");
     torch::manual_seed(0);
     StrandVAEOptions mlp;
     StrandVAEOptions siren = mlp;
@@ -105,6 +151,7 @@ int main(int argc, char** argv) {
         "{\"bench\":\"vae\",\"threads\":%d,\"decode_mlp_strands_per_s\":%.0f,\"decode_siren_strands_per_s\":%.0f,\"decode_pca_strands_per_s\":%.0f,"
         "\"train_step_ms\":%.2f,\"torch\":\"%s\"}\n",
         torch::get_num_threads(), r_mlp, r_siren, r_pca, 1000.0 * per_step, torch_version().c_str());
+    if (!vae_path.empty()) compare_bf16(vae_path, latents, strands, chunk);
     if (!pool_dir.empty() && compare_steps > 0) {
       std::vector<torch::Tensor> tr, va;
       torch::load(tr, pool_dir + "/pool_train.pt");
