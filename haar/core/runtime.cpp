@@ -39,6 +39,8 @@ int set_threads(int n) {
   return threads;
 }
 
+std::launch worker_launch_policy() { return at::get_num_threads() > 1 ? std::launch::async : std::launch::deferred; }
+
 void keep_freed_memory() {
 #ifdef __GLIBC__
   const char* tunables = std::getenv("GLIBC_TUNABLES");

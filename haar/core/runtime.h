@@ -3,6 +3,7 @@
 // torch-free so geometry-only tools stay quick to compile; torch code builds a device with
 // torch::Device(device_name(kind)).
 #include <cstdint>
+#include <future>
 #include <string>
 
 namespace haar {
@@ -17,6 +18,10 @@ bool cuda_available();
 // n <= 0 means all hardware threads. LibTorch defaults to half the cores (1 on a 2-core machine).
 int set_threads(int n);
 int hardware_threads();
+
+// For single-threaded C++ work (rendering, push-out) run as std::async tasks: real threads when LibTorch
+// has more than one intra-op thread, in turn on the caller's thread under --threads 1.
+std::launch worker_launch_policy();
 
 // glibc serves every allocation above its mmap threshold (at most 32 MiB) with a fresh mmap and unmaps it
 // on free, so each large activation of a forward is page-faulted in again: in bench_unet that was about a

@@ -8,6 +8,7 @@
 
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
+#include "haar/core/runtime.h"
 #include "haar/data/synth_shrinkwrap.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edm.h"
@@ -92,8 +93,7 @@ std::size_t push_out_of_head(Strands& hair, const HeadSdf& sdf, float clearance)
   std::vector<std::future<std::size_t>> jobs;
   for (std::size_t k = 0; k < parts; ++k) {
     const std::size_t begin = n * k / parts, end = n * (k + 1) / parts;
-    jobs.push_back(std::async(parts > 1 ? std::launch::async : std::launch::deferred,
-                              [=, &sdf] { return shrinkwrap(xyz + 3 * begin, end - begin, sdf, clearance, region); }));
+    jobs.push_back(std::async(worker_launch_policy(), [=, &sdf] { return shrinkwrap(xyz + 3 * begin, end - begin, sdf, clearance, region); }));
   }
   std::size_t moved = 0;
   for (auto& j : jobs) moved += j.get();

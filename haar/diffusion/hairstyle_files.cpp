@@ -1,13 +1,12 @@
 #include "haar/diffusion/hairstyle_files.h"
 
-#include <ATen/Parallel.h>
-
 #include <algorithm>
 #include <future>
 #include <sstream>
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/runtime.h"
 #include "haar/core/safetensors.h"
 #include "haar/io/hair_io.h"
 #include "haar/render/contact_sheet.h"
@@ -48,9 +47,8 @@ Image hairstyle_preview(const Strands& hair, const Head& head, int size, const s
     o.view = v;
     return render_hair(hair, &head.mesh, o);
   };
-  const auto policy = at::get_num_threads() > 1 ? std::launch::async : std::launch::deferred;
   std::vector<std::future<Image>> pending;
-  for (View v : which) pending.push_back(std::async(policy, render_view, v));
+  for (View v : which) pending.push_back(std::async(worker_launch_policy(), render_view, v));
   std::vector<Image> views;
   for (auto& f : pending) views.push_back(f.get());
   SheetOptions so;
@@ -68,8 +66,7 @@ std::vector<fs::path> write_hairstyle_files(const fs::path& stem, const Strands&
   if (std::find(formats.begin(), formats.end(), "png") != formats.end()) {
     const auto it = metadata.find("prompt");
     const std::string label = it == metadata.end() ? stem.filename().string() : it->second;
-    preview = std::async(at::get_num_threads() > 1 ? std::launch::async : std::launch::deferred,
-                         [&dense, &head, label] { return hairstyle_preview(dense, head, 512, label); });
+    preview = std::async(worker_launch_policy(), [&dense, &head, label] { return hairstyle_preview(dense, head, 512, label); });
   }
   for (const std::string& f : formats) {
     if (f == "png") continue;

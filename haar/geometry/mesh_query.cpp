@@ -426,19 +426,22 @@ CacheKey head_sdf_key(const TriMesh& mesh, float voxel, float margin) {
   return {{'H', 'A', 'A', 'R', 'H', 'S', 'D', 'F'}, 1, {h, vb, mb}};
 }
 
-}  // namespace
-
-std::filesystem::path head_sdf_cache_path(const std::filesystem::path& cache_dir, const TriMesh& mesh, float voxel, float margin) {
-  const CacheKey key = head_sdf_key(mesh, voxel, margin);
+std::filesystem::path head_sdf_file(const std::filesystem::path& cache_dir, const CacheKey& key) {
   char name[64];
   std::snprintf(name, sizeof(name), "head_sdf_%016llx.bin",
                 static_cast<unsigned long long>(fnv1a(key.keys.data(), key.keys.size() * sizeof(std::uint64_t))));
   return cache_dir / name;
 }
 
+}  // namespace
+
+std::filesystem::path head_sdf_cache_path(const std::filesystem::path& cache_dir, const TriMesh& mesh, float voxel, float margin) {
+  return head_sdf_file(cache_dir, head_sdf_key(mesh, voxel, margin));
+}
+
 HeadSdf load_or_build_head_sdf(const TriMesh& mesh, const std::filesystem::path& cache_dir, float voxel, float margin) {
-  const std::filesystem::path path = head_sdf_cache_path(cache_dir, mesh, voxel, margin);
   const CacheKey key = head_sdf_key(mesh, voxel, margin);
+  const std::filesystem::path path = head_sdf_file(cache_dir, key);
   if (mesh.num_faces() > 0 && voxel > 0 && margin >= 0) {
     HeadSdf cached;
     cached.lay_out_grid(mesh, voxel, margin);

@@ -52,15 +52,14 @@ torch::Tensor StrandVAEImpl::decode(const torch::Tensor& z) {
                      c10::str(z.sizes()));
   // The decoder runs in its weights' dtype; the prefix sum is always float32, since bf16 rounding would
   // pile up along the strand.
-  const auto params = decoder_->parameters(), buffers = decoder_->buffers();
-  const auto dtype = !params.empty() ? params.front().scalar_type() : !buffers.empty() ? buffers.front().scalar_type() : torch::kFloat;
-  const torch::Tensor segments = decoder_->forward(z.to(dtype)).to(torch::kFloat) / options_.input_scale;
+  const torch::Tensor segments = decoder_->forward(z.to(decoder_dtype_)).to(torch::kFloat) / options_.input_scale;
   return torch::cat({torch::zeros({z.size(0), 1, 3}, segments.options()), segments.cumsum(1)}, 1);
 }
 
 void StrandVAEImpl::set_decoder_precision(Precision p) {
   if (options_.decoder != "mlp") return;
-  decoder_->to(p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat);
+  decoder_dtype_ = p == Precision::BF16 ? torch::kBFloat16 : torch::kFloat;
+  decoder_->to(decoder_dtype_);
 }
 
 StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, bool sample) {

@@ -65,6 +65,7 @@ class StrandVAEImpl : public torch::nn::Module {
   StrandVAEOptions options_;
   std::shared_ptr<StrandEncoder> encoder_;
   std::shared_ptr<StrandDecoder> decoder_;
+  torch::Dtype decoder_dtype_ = torch::kFloat;  // set_decoder_precision's choice
 };
 TORCH_MODULE(StrandVAE);
 
