@@ -489,6 +489,8 @@ int main(int argc, char** argv) {
       w.commit();
       spdlog::info("wrote {} records ({} inputs x {} variants + inputs) to {}", w.size(), src.size(), variants, out);
     } else if (*encode) {
+      // Every regrown hairstyle is tens of MB; unmapping them let page faults take 40 % of the time.
+      keep_freed_memory();
       const torch::Device device(device_name(select_device(common.device)));
       StrandVAE vae = load_strand_vae(vae_path);
       vae->to(device);

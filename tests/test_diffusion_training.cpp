@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "haar/core/config.h"
@@ -172,6 +173,31 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(torch::equal(back.mask, map.mask));
   CHECK_THROWS_AS(haar::read_latent_file(t.dir / "out" / "s0.ply"), haar::IoError);
   CHECK_THROWS_AS(haar::DiffusionModel(t.dir / "nope", torch::kCPU), haar::IoError);
+}
+
+TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisation", "[diffusion][train]") {
+  TinyRun t("diffusion_frozen_text", 8);
+  const auto changed = [&](bool frozen) {
+    haar::DiffusionTrainingConfig c = t.config;
+    c.model.transformer.frozen = frozen;
+    const fs::path a = t.dir / (frozen ? "frozen4" : "joint4"), b = t.dir / (frozen ? "frozen8" : "joint8");
+    c.train.steps = 4;
+    REQUIRE(haar::train_diffusion(c, a, false, torch::kCPU));
+    c.train.steps = 8;
+    REQUIRE(haar::train_diffusion(c, b, false, torch::kCPU));
+    const auto wa = haar::read_safetensors(a / "model" / "diffusion.safetensors");
+    const auto wb = haar::read_safetensors(b / "model" / "diffusion.safetensors");
+    std::map<std::string, int> moved;  // per prefix: tensors that changed from step 4 to step 8
+    for (const auto& [name, tensor] : wa) moved[name.substr(0, name.find('.'))] += !torch::equal(tensor, wb.at(name));
+    return moved;
+  };
+  const auto frozen = changed(true), joint = changed(false);
+  CHECK(frozen.at("text") == 0);
+  CHECK(frozen.at("unet") > 0);
+  CHECK(joint.at("text") > 0);
+  // The flag is stored with the model and read back.
+  haar::DiffusionModel model(t.dir / "frozen8" / "model", torch::kCPU);
+  CHECK(model.config().transformer.frozen);
 }
 
 TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion][train]") {

@@ -28,7 +28,7 @@ std::launch worker_launch_policy();
 // third of a bf16 paper-U-Net forward, spent in the kernel. This serves large blocks from the heap and
 // never trims it, so freed blocks stay mapped for the next forward, the way LibTorch's CUDA caching
 // allocator keeps GPU memory. The process keeps its peak footprint until exit, so only the inference
-// tools call it (training's thread pools would each keep their peak). No-op off glibc, or when the user
+// tools and `haar_data encode` call it (training's thread pools would each keep their peak). No-op off glibc, or when the user
 // sets malloc tunables of their own (GLIBC_TUNABLES=glibc.malloc…).
 void keep_freed_memory();
 

@@ -108,6 +108,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   t["layers"] = m.transformer.layers;
   t["heads"] = m.transformer.heads;
   t["max_length"] = m.transformer.max_length;
+  t["frozen"] = m.transformer.frozen;
   t["embeddings"] = m.embeddings;
   t["module"] = m.torchscript;
   YAML::Node d = root["denoiser"];
@@ -130,6 +131,9 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
     TextTransformerOptions o = c.transformer;
     o.vocab_size = vocab_size;
     text = register_module("text", TextTransformer(o));
+    // Without gradients AdamW, clipping and weight decay all pass these parameters by.
+    if (o.frozen)
+      for (auto& p : text->parameters()) p.requires_grad_(false);
   }
 }
 

@@ -35,6 +35,7 @@ TextTransformerOptions read_text_transformer_options(ConfigReader& c) {
   o.layers = c.get_in_range("layers", o.layers, 1, 48);
   o.heads = c.get_in_range("heads", o.heads, 1, 64);
   o.max_length = c.get_in_range("max_length", o.max_length, 3, 512);
+  o.frozen = c.get("frozen", o.frozen);
   if (o.width % o.heads != 0) c.fail("heads", "width " + std::to_string(o.width) + " is not divisible by heads " + std::to_string(o.heads));
   return o;
 }

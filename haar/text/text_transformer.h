@@ -16,6 +16,10 @@ struct TextTransformerOptions {
   int layers = 6;
   int heads = 4;
   int max_length = 64;          // tokens, [CLS] and [SEP] included
+  // Keeps the seeded initialisation instead of training jointly: a fixed random encoder whose outputs
+  // keep every word apart, where joint training lets the words the loss barely rewards drift together
+  // (texture and bangs, docs/eval/report.md).
+  bool frozen = false;
 };
 
 // Reads (and finishes) a `text:` section's transformer keys; vocab_size stays 0.
