@@ -67,7 +67,7 @@ target_compile_options(haar PRIVATE ${HAAR_WARNINGS})
 target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                         HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 target_link_libraries(haar PUBLIC ${TORCH_LIBRARIES} Eigen3::Eigen ${HAAR_YAML_TARGET} spdlog::spdlog
-                      HDF5::HDF5 CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG Threads::Threads ${CMAKE_DL_LIBS})
+                      HDF5::HDF5 CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG Threads::Threads)
 if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)
   # Per-source PCH: plain geometry/io files stay fast, torch files skip re-parsing torch.h (~10 s each).
   target_precompile_headers(haar PRIVATE "$<$<COMPILE_LANGUAGE:CXX>:${CMAKE_SOURCE_DIR}/haar/core/torch_pch.h>")

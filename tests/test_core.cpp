@@ -236,16 +236,6 @@ TEST_CASE("device selection", "[core][runtime]") {
   CHECK(set_threads(0) == hardware_threads());
 }
 
-TEST_CASE("use_fastest_blas_kernels: fp32 matmuls stay exact after the kernel switch", "[core][runtime]") {
-  torch::manual_seed(3);
-  const torch::Tensor a = torch::randn({96, 200}), b = torch::randn({200, 72});
-  const torch::Tensor exact = a.to(torch::kDouble).mm(b.to(torch::kDouble));
-  const std::string kernels = use_fastest_blas_kernels();
-  CHECK(use_fastest_blas_kernels() == kernels);  // once switched, it stays
-  const double err = (a.mm(b).to(torch::kDouble) - exact).abs().max().item<double>();
-  CHECK(err < 1e-4 * exact.abs().max().item<double>());
-}
-
 TEST_CASE("HDF5 fp16 storage rounds to nearest, also across powers of two", "[core][hdf5]") {
   const fs::path path = test_dir("hdf5_f16") / "h.h5";
   const std::vector<float> in = {-0.0624952f, 0.99999f, 1.0f / 3.0f, 65504.f, 70000.f, 1e-6f, -0.f, 2.0f - 1e-4f};

@@ -40,10 +40,8 @@ void apply_common_options(const CommonOptions& o) {
   init_logging(o.log_level, o.log_file);
   const DeviceKind dev = select_device(o.device);
   const int threads = set_threads(o.threads);
-  const std::string blas = use_fastest_blas_kernels();
   seed_everything(o.seed);
-  spdlog::debug("LibTorch {} · device {} · {} thread(s) · seed {} · OpenBLAS kernels {}", torch_version(), device_name(dev), threads, o.seed,
-                blas.empty() ? "(not OpenBLAS)" : blas);
+  spdlog::debug("LibTorch {} · device {} · {} thread(s) · seed {}", torch_version(), device_name(dev), threads, o.seed);
 }
 
 int exit_code_for_current_exception(std::string* message) {

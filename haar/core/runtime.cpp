@@ -9,9 +9,6 @@
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
-#if defined(__linux__)
-#include <dlfcn.h>
-#endif
 
 #include "haar/core/error.h"
 
@@ -50,30 +47,6 @@ void keep_freed_memory() {
   if (tunables && std::strstr(tunables, "glibc.malloc.")) return;
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, -1);  // -1 disables trimming (mallopt(3))
-#endif
-}
-
-std::string use_fastest_blas_kernels() {
-#if defined(__linux__) && (defined(__x86_64__) || defined(__i386__))
-  // Looked up at run time: the BLAS behind LibTorch may be another library, or none.
-  using CoreName = char* (*)();
-  using Hook = void (*)();
-  const auto core_name = reinterpret_cast<CoreName>(dlsym(RTLD_DEFAULT, "openblas_get_corename"));
-  if (!core_name) return "";
-  const auto quit = reinterpret_cast<Hook>(dlsym(RTLD_DEFAULT, "gotoblas_dynamic_quit"));
-  const auto init = reinterpret_cast<Hook>(dlsym(RTLD_DEFAULT, "gotoblas_dynamic_init"));
-  const std::string chosen = core_name();
-  const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
-                      __builtin_cpu_supports("avx512vl");
-  if (chosen != "Haswell" || !avx512 || !quit || !init || std::getenv("OPENBLAS_CORETYPE")) return chosen;
-  // gotoblas_dynamic_init picks the table named by OPENBLAS_CORETYPE, falling back itself where the OS
-  // does not enable AVX-512 state.
-  setenv("OPENBLAS_CORETYPE", "SkylakeX", 0);
-  quit();
-  init();
-  return core_name();
-#else
-  return "";
 #endif
 }
 

@@ -32,13 +32,6 @@ std::launch worker_launch_policy();
 // sets malloc tunables of their own (GLIBC_TUNABLES=glibc.malloc…).
 void keep_freed_memory();
 
-// OpenBLAS 0.3.21 (Debian 12) does not recognise some AVX-512 CPUs (Sapphire Rapids VMs among them) and
-// runs its AVX2 "Haswell" kernels there: fp32 matmuls at 190 GFLOP/s where its SkylakeX kernels reach
-// 330 on 2 cores (`bench_kernels`). When OpenBLAS is the loaded BLAS, picked Haswell, the CPU has the
-// AVX-512 subsets those kernels use and the user set no OPENBLAS_CORETYPE, this switches the kernel
-// table before any BLAS call. Returns the kernel set in use ("" when OpenBLAS is not the BLAS).
-std::string use_fastest_blas_kernels();
-
 // Seeds LibTorch's CPU and CUDA generators. Library code should still derive explicit generators
 // (haar/core/rng.h) so results do not depend on call order.
 void seed_everything(std::uint64_t seed);
