@@ -123,9 +123,11 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
 
   // Stage 2: fine-tune the copy with e_opt fixed.
   if (o.finetune && o.steps2 > 0) {
-    for (auto& p : net->parameters()) p.requires_grad_(true);
+    // Only the U-Net: the condition is fixed from here on, and a frozen text encoder stays frozen.
+    for (auto& p : net->unet->parameters()) p.requires_grad_(true);
     net->train();
-    torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
+    torch::optim::AdamW opt(net->unet->parameters(),
+                            torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
     HaarDiffusion ema = o.finetune_ema > 0 ? copy_network(*net, device) : nullptr;
     if (ema)
       for (auto& p : ema->parameters()) p.requires_grad_(false);
