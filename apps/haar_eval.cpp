@@ -35,6 +35,9 @@ int main(int argc, char** argv) {
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
   add_precision_option(app, precision);
+  app.add_option("--candidates", o.candidates, "Best of N per sample, as haar_sample --candidates (1 = the model alone)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);

@@ -7,6 +7,7 @@
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
+#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
@@ -45,7 +46,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> prompts, interpolate;
   std::string prompt_file, model_dir = (data_dir() / "models" / "default").string(), out = "out/samples", condition;
   std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed", sheet;
-  int n = 1, steps = 50, states = 5, resolution = 0, batch = 8;
+  int n = 1, steps = 50, states = 5, resolution = 0, batch = 8, candidates = 1;
   double cfg = 1.5;
   bool no_collide = false;
   std::int64_t strands = 100000;
@@ -65,6 +66,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(8, 1024))
       ->excludes(strands_opt);
   app.add_option("--upsample", upsample, "nearest | bilinear | mixed")->capture_default_str();
+  app.add_option("--candidates", candidates,
+                 "Best of N: draw N samples per output and keep the one whose guide strands measure closest to what the prompt states "
+                 "(length, texture, bangs, parting, volume); N times the denoising time")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
@@ -85,6 +91,8 @@ int main(int argc, char** argv) {
       for (auto& p : read_prompt_file(prompt_file)) prompts.push_back(p);
     const int sources = !prompts.empty() + !interpolate.empty() + !condition.empty();
     if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
+    if (candidates > 1 && prompts.empty())
+      throw ConfigError("--candidates: best-of-N measures samples against a prompt's words; use it with --prompt/--prompts");
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
@@ -137,8 +145,10 @@ int main(int argc, char** argv) {
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
-    Progress bar("denoise", cond.batch() * evaluations_per_sample(so.sampler, steps));
-    const torch::Tensor z = sample_latents(*model.net(), cond, noise_ids, g, [&](std::int64_t done, std::int64_t) { bar.set(done); });
+    Progress bar("denoise", cond.batch() * candidates * evaluations_per_sample(so.sampler, steps));
+    std::vector<int> chosen;
+    const torch::Tensor z = sample_best_of(
+        model, cond, labels, noise_ids, g, candidates, head, guides, [&](std::int64_t done, std::int64_t) { bar.set(done); }, &chosen);
     bar.done();
 
     std::vector<Image> cells;
@@ -148,7 +158,9 @@ int main(int argc, char** argv) {
       char name[32];
       std::snprintf(name, sizeof name, "sample_%03lld", static_cast<long long>(i));
       const auto files = write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
-                                               {{"prompt", labels[static_cast<std::size_t>(i)]}, {"seed", std::to_string(common.seed)}});
+                                               {{"prompt", labels[static_cast<std::size_t>(i)]},
+                                                {"seed", std::to_string(common.seed)},
+                                                {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])}});
       if (!sheet.empty()) {
         RenderOptions ro = preview_render_options(384);
         ro.view = View::ThreeQuarter;

@@ -58,6 +58,74 @@ torch::Tensor subspace_noise(const Spectrum& s, int from, int to, int P, double 
   return (torch::randn({P * P, to - from}).mm(basis.t()) * (gain * rms)).t().reshape({C, P, P});
 }
 
+// What knowing one attribute's class (what a perfect prompt tells) is worth to the ideal denoiser, when
+// each class is a per-texel Gaussian: texel p of a class-k map ~ N(mu_k(p), Sigma_k). Without the class the
+// ideal denoiser is the mixture's: D = sum_k w_k(y) D_k(y), w_k = p(k | noisy map y), D_k the class's
+// Wiener filter mu_k + Sigma_k (Sigma_k + sigma^2 I)^-1 (y - mu_k). Its excess error over D_{true k}, relative
+// to its own, is the training signal a denoiser gets for using the prompt for that attribute at each sigma.
+// Statistics come from the even rows and the error from the odd ones, so class means are not fitted to
+// the maps they are scored on.
+void print_class_worth(const torch::Tensor& texels, const std::vector<std::int64_t>& key, const char* name, std::uint64_t seed) {
+  std::map<std::int64_t, std::vector<std::int64_t>> fit, eval;
+  for (std::size_t r = 0; r < key.size(); ++r)
+    if (key[r] >= 0) (r % 2 == 0 ? fit : eval)[key[r]].push_back(static_cast<std::int64_t>(r));
+  struct Class {
+    torch::Tensor mean, lambda, vectors;  // [M, C], [C], [C, C]
+    double log_prior = 0;
+  };
+  std::vector<Class> classes;
+  std::vector<std::int64_t> rows, truth;  // evaluated maps and the index of their class in `classes`
+  std::size_t fitted = 0;
+  for (const auto& [k, idx] : fit)
+    if (idx.size() >= 8) fitted += idx.size();
+  for (const auto& [k, idx] : fit) {
+    if (idx.size() < 8) continue;
+    const torch::Tensor g = texels.index_select(0, torch::tensor(idx, torch::kLong));
+    Class c;
+    c.mean = g.mean(0);
+    const torch::Tensor res = (g - c.mean).reshape({-1, g.size(2)});
+    auto [l, v] = torch::linalg_eigh(res.t().mm(res) / static_cast<double>(res.size(0)));
+    c.lambda = l.clamp_min(0);
+    c.vectors = v;
+    c.log_prior = std::log(static_cast<double>(idx.size()) / static_cast<double>(fitted));
+    for (std::int64_t r : eval[k]) {
+      rows.push_back(r);
+      truth.push_back(static_cast<std::int64_t>(classes.size()));
+    }
+    classes.push_back(c);
+  }
+  if (classes.size() < 2 || rows.empty()) {
+    std::printf("\n%s: fewer than two classes with 8 maps, skipped\n", name);
+    return;
+  }
+  const torch::Tensor x0 = texels.index_select(0, torch::tensor(rows, torch::kLong));  // [N, M, C]
+  const torch::Tensor t = torch::tensor(truth, torch::kLong);
+  std::printf("\nworth of knowing the %s class to the ideal per-texel Gaussian-mixture denoiser (%zu classes, %zu fit / %zu scored maps)\n", name,
+              classes.size(), fitted, rows.size());
+  std::printf("%8s %14s %14s %14s %12s\n", "sigma", "p(true | map)", "err known", "err unknown", "worth");
+  torch::manual_seed(seed);
+  for (double sigma : {0.1, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 80.0}) {
+    const torch::Tensor y = x0 + sigma * torch::randn_like(x0);
+    // Two passes over the classes, so only one class's [N, M, C] Wiener estimate is held at a time.
+    std::vector<torch::Tensor> logp;
+    for (const Class& c : classes) {
+      const torch::Tensor var = c.lambda + sigma * sigma;
+      logp.push_back(-0.5 * ((y - c.mean).matmul(c.vectors).pow(2) / var + var.log()).sum({1, 2}) + c.log_prior);
+    }
+    const torch::Tensor w = torch::softmax(torch::stack(logp, 1), 1);  // [N, K]
+    torch::Tensor mix = torch::zeros_like(y), known = torch::zeros_like(y);
+    for (std::size_t k = 0; k < classes.size(); ++k) {
+      const Class& c = classes[k];
+      const torch::Tensor d = c.mean + ((y - c.mean).matmul(c.vectors) * (c.lambda / (c.lambda + sigma * sigma))).matmul(c.vectors.t());
+      mix += w.select(1, static_cast<std::int64_t>(k)).view({-1, 1, 1}) * d;
+      known += (t == static_cast<std::int64_t>(k)).to(d.scalar_type()).view({-1, 1, 1}) * d;
+    }
+    const double e_known = (known - x0).pow(2).mean().item<double>(), e_mix = (mix - x0).pow(2).mean().item<double>();
+    std::printf("%8.1f %14.3f %14.4f %14.4f %11.2f%%\n", sigma, w.index({torch::arange(w.size(0)), t}).mean().item<double>(), std::sqrt(e_known),
+                std::sqrt(e_mix), 100.0 * (1.0 - e_known / e_mix));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -77,8 +145,12 @@ int main(int argc, char** argv) {
   app.add_option("--cfg", cfg, "Guidance scale of the model samples")->capture_default_str();
   bool resample_only = false;
   app.add_flag("--resample-only", resample_only, "After the principal spectrum, run only the last section (re-sampling noised references)");
+  bool class_worth_only = false;
+  app.add_flag("--class-worth-only", class_worth_only,
+               "After the principal spectrum, run only the worth of knowing the texture / length class to the ideal Gaussian-mixture denoiser");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
+    keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     const Dataset ds(data);
@@ -123,6 +195,19 @@ int main(int argc, char** argv) {
     std::printf("\n\n");
 
     torch::NoGradGuard no_grad;
+    std::vector<std::int64_t> tex, len, both;  // class keys per row of X (-1: unlabelled)
+    for (const auto& a : labels) {
+      tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
+      len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
+      both.push_back(a ? tex.back() * 100 + len.back() : -1);
+    }
+    {
+      const torch::Tensor per_map = X.permute({0, 2, 3, 1}).index({Slice(), mask});  // [N, M, C]
+      print_class_worth(per_map, tex, "texture", common.seed);
+      print_class_worth(per_map, len, "length", common.seed);
+      print_class_worth(per_map, both, "texture and length", common.seed);
+      if (class_worth_only) return 0;
+    }
     const auto measure = [&](const torch::Tensor& z) {
       Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
       return measure_hair(st, head, landmarks);
@@ -152,11 +237,6 @@ int main(int argc, char** argv) {
       }
       {
         // Share of the per-texel variance that the hairstyle's attributes explain (per-position group means).
-        std::vector<std::int64_t> tex, len;
-        for (const auto& a : labels) {
-          tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
-          len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
-        }
         const auto residual = [&](const std::vector<std::int64_t>& key) {
           torch::Tensor res = torch::zeros_like(X);
           std::map<std::int64_t, std::vector<std::int64_t>> groups;
@@ -169,8 +249,7 @@ int main(int argc, char** argv) {
           return texels(res).pow(2).mean().item<double>();
         };
         const double total = (texels(X) - texels(X).mean(0)).pow(2).mean().item<double>();
-        std::vector<std::int64_t> none(tex.size(), 0), both(tex.size());
-        for (std::size_t r = 0; r < tex.size(); ++r) both[r] = tex[r] * 100 + len[r];
+        std::vector<std::int64_t> none(tex.size(), 0);
         std::printf("per-texel variance explained by position %.3f, +texture %.3f, +length %.3f, +both %.3f\n", 1 - residual(none) / total,
                     1 - residual(tex) / total, 1 - residual(len) / total, 1 - residual(both) / total);
       }

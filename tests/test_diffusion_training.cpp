@@ -12,13 +12,17 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/safetensors.h"
+#include "haar/data/attributes.h"
 #include "haar/data/latent_store.h"
+#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edit.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
+#include "haar/eval/attributes.h"
 #include "haar/eval/evaluation.h"
+#include "haar/geometry/landmarks.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
@@ -173,6 +177,60 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(torch::equal(back.mask, map.mask));
   CHECK_THROWS_AS(haar::read_latent_file(t.dir / "out" / "s0.ply"), haar::IoError);
   CHECK_THROWS_AS(haar::DiffusionModel(t.dir / "nope", torch::kCPU), haar::IoError);
+}
+
+TEST_CASE("best_candidate keeps the first candidate that satisfies most of what the prompt states", "[diffusion][best_of]") {
+  haar::HairAttributes shoulder_straight, long_straight, long_curly;
+  shoulder_straight.length = haar::LengthClass::Shoulder;
+  long_straight.length = long_curly.length = haar::LengthClass::MidBack;
+  long_curly.texture = haar::Texture::Curly;
+  const std::vector<haar::HairAttributes> m = {shoulder_straight, long_straight, long_curly, long_curly};
+  CHECK(haar::best_candidate(haar::parse_caption("long curly hair"), m) == 2);
+  CHECK(haar::best_candidate(haar::parse_caption("long hair"), m) == 1);
+  CHECK(haar::best_candidate(haar::parse_caption("shoulder length straight hair"), m) == 0);
+  CHECK(haar::best_candidate(haar::parse_caption("a hairstyle"), m) == 0);  // states nothing: candidate 0
+  // Candidate 0 is the row's own noise stream; the others are distinct per row and per candidate.
+  CHECK(haar::candidate_noise_id(7, 0) == 7);
+  CHECK(haar::candidate_noise_id(7, 1) != 7);
+  CHECK(haar::candidate_noise_id(7, 1) != haar::candidate_noise_id(7, 2));
+  CHECK(haar::candidate_noise_id(7, 1) != haar::candidate_noise_id(8, 1));
+}
+
+TEST_CASE("sample_best_of returns, per row, the sample of the candidate it chose", "[diffusion][best_of]") {
+  TinyRun t("diffusion_best_of", 4);
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  const std::vector<std::string> prompts = {"long wavy hair", "short hair with bangs"};
+  const haar::TextCondition c = model.encode(prompts);
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  haar::GenerateOptions g;
+  g.steps = 3;
+  g.seed = 5;
+  const std::vector<std::uint64_t> ids = {3, 9};
+  const haar::HeadLandmarks landmarks = haar::head_landmarks(t.head);
+  std::vector<int> chosen;
+  const torch::Tensor plain = haar::sample_latents(*model.net(), c, ids, g);
+  CHECK(torch::equal(haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides, {}, &chosen), plain));
+  CHECK(chosen == std::vector<int>{0, 0});
+  const torch::Tensor best = haar::sample_best_of(model, c, prompts, ids, g, 3, t.head, guides, {}, &chosen);
+  REQUIRE(best.sizes() == plain.sizes());
+  for (std::size_t r = 0; r < ids.size(); ++r) {
+    REQUIRE(chosen[r] >= 0);
+    REQUIRE(chosen[r] < 3);
+    const auto row = static_cast<std::int64_t>(r);
+    const haar::TextCondition one = haar::select_rows(c, torch::tensor({row}, torch::kLong));
+    const torch::Tensor own = haar::sample_latents(*model.net(), one, {haar::candidate_noise_id(ids[r], chosen[r])}, g);
+    CHECK(torch::allclose(best[row], own[0], 1e-4, 1e-5));
+    // No other candidate satisfies more of the prompt than the kept one.
+    const auto satisfied = [&](int cand) {
+      const torch::Tensor z = haar::sample_latents(*model.net(), one, {haar::candidate_noise_id(ids[r], cand)}, g)[0];
+      const haar::Strands s = haar::decode_latent_map(*model.vae(), guides, haar::guide_latent_map(z, model.config().latents, guides));
+      return haar::caption_agreement(haar::parse_caption(prompts[r]), haar::measure_attributes(s, t.head, landmarks)).satisfied;
+    };
+    for (int cand = 0; cand < 3; ++cand) CHECK(satisfied(cand) <= satisfied(chosen[r]));
+  }
+  CHECK_THROWS_AS(haar::sample_best_of(model, c, {"long hair"}, ids, g, 2, t.head, guides), haar::ShapeError);
+  CHECK_THROWS_AS(haar::sample_best_of(model, c, prompts, ids, g, 0, t.head, guides), haar::ConfigError);
 }
 
 TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisation", "[diffusion][train]") {

@@ -11,6 +11,7 @@
 #include "haar/core/rng.h"
 #include "haar/data/dataset.h"
 #include "haar/data/dataset_synth.h"
+#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/eval/attributes.h"
@@ -135,8 +136,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   const auto generate = [&](const std::vector<std::string>& ps, std::uint64_t first_id, const char* label) {
     std::vector<std::uint64_t> ids(ps.size());
     for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = first_id + i;
-    Progress bar(label, static_cast<std::int64_t>(ps.size()) * evaluations_per_sample(o.sampling.sampler.sampler, o.sampling.steps));
-    const torch::Tensor z = sample_latents(*model.net(), model.encode(ps), ids, o.sampling, [&](std::int64_t d, std::int64_t) { bar.set(d); });
+    Progress bar(label, static_cast<std::int64_t>(ps.size()) * o.candidates * evaluations_per_sample(o.sampling.sampler.sampler, o.sampling.steps));
+    const torch::Tensor z =
+        sample_best_of(model, model.encode(ps), ps, ids, o.sampling, o.candidates, head, guides, [&](std::int64_t d, std::int64_t) { bar.set(d); });
     bar.done();
     return z;
   };
@@ -252,7 +254,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   nlohmann::json j;
   j["model"] = model.dir().string();
   j["dataset"] = dataset.path().string();
-  j["sampling"] = {{"steps", o.sampling.steps}, {"cfg", o.sampling.cfg_scale}, {"sampler", to_string(o.sampling.sampler.sampler)}, {"seed", o.sampling.seed}};
+  j["sampling"] = {{"steps", o.sampling.steps}, {"cfg", o.sampling.cfg_scale}, {"sampler", to_string(o.sampling.sampler.sampler)}, {"seed", o.sampling.seed},
+                   {"candidates", o.candidates}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
   j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},
                        {"samples", per_prompt}};
@@ -262,7 +265,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   write_file_atomic(out_dir / "report.md", [&](std::ostream& s) {
     s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
       << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
-      << o.sampling.cfg_scale << ", seed " << o.sampling.seed << ".\n\n"
+      << o.sampling.cfg_scale << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
+      << ".\n\n"
       << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
       << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
       << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)

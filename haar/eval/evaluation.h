@@ -27,6 +27,7 @@ struct EvalOptions {
   std::vector<std::string> user_prompts;
   std::int64_t dense_strands = 10000;  // strands per generated hairstyle for measurement
   GenerateOptions sampling;      // steps, cfg, sampler, seed, batch
+  int candidates = 1;            // best-of-N per sample (haar/diffusion/best_of.h); 1 = the model alone
 };
 
 struct EvalSummary {

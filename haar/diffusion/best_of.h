@@ -1,0 +1,33 @@
+#pragma once
+// Best-of-N sampling: several candidate samples per prompt, keeping the one whose decoded guide strands
+// satisfy the most of what the prompt states. The model follows length from the prompt but draws
+// texture almost unconditionally (docs/eval/report.md explains why an MSE-trained denoiser gets hardly
+// any signal for it); a verifier that measures the geometry turns N× the sampling time into
+// faithfulness on whatever the caption vocabulary can state (haar/text/captions.h). Prompts that state
+// nothing the parser knows keep candidate 0.
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "haar/diffusion/generate.h"
+#include "haar/text/captions.h"
+
+namespace haar {
+
+// Candidate c of the row with noise stream `id`: c = 0 is the row's own stream, so one candidate is
+// plain sampling and its result does not change when more are asked for.
+std::uint64_t candidate_noise_id(std::uint64_t id, int c);
+
+// Index of the first candidate with the most stated attributes satisfied (caption_agreement).
+std::size_t best_candidate(const CaptionAttributes& said, const std::vector<HairAttributes>& measured);
+
+// sample_latents for rows (cond row i, prompts[i], noise_ids[i]) with `candidates` ≥ 1 draws each;
+// candidates are decoded on `guides` and measured on `head`. Returns the kept normalised latents
+// [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index.
+torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, const std::vector<std::string>& prompts,
+                             const std::vector<std::uint64_t>& noise_ids, const GenerateOptions& options, int candidates, const Head& head,
+                             const ScalpMap& guides, const SampleProgressFn& progress = {}, std::vector<int>* chosen = nullptr);
+
+}  // namespace haar
