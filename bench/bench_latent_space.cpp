@@ -8,6 +8,8 @@
 //     and with the null or another hairstyle's caption (how much the prompt informs the denoiser); and
 //     per texture class, against the best Gaussian denoiser that knows the class;
 //  5. SDEdit from the references at rising σ_start: from which noise level on the texture is lost;
+//  6. what knowing the texture or length class is worth to the ideal per-texel Gaussian-mixture
+//     denoiser at each σ (the training signal a prompt naming it can give; --class-worth-only);
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
 // per-texel Gaussian surrogate of each texture class decodes.
