@@ -145,7 +145,9 @@ int main(int argc, char** argv) {
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
-    Progress bar("denoise", cond.batch() * candidates * evaluations_per_sample(so.sampler, steps));
+    std::int64_t draws = 0;
+    for (const auto& l : labels) draws += candidates_for(l, candidates);
+    Progress bar("denoise", draws * evaluations_per_sample(so.sampler, steps));
     std::vector<int> chosen;
     const torch::Tensor z = sample_best_of(
         model, cond, labels, noise_ids, g, candidates, head, guides, [&](std::int64_t done, std::int64_t) { bar.set(done); }, &chosen);

@@ -189,6 +189,8 @@ TEST_CASE("best_candidate keeps the first candidate that satisfies most of what 
   CHECK(haar::best_candidate(haar::parse_caption("long hair"), m) == 1);
   CHECK(haar::best_candidate(haar::parse_caption("shoulder length straight hair"), m) == 0);
   CHECK(haar::best_candidate(haar::parse_caption("a hairstyle"), m) == 0);  // states nothing: candidate 0
+  CHECK(haar::candidates_for("long curly hair", 4) == 4);
+  CHECK(haar::candidates_for("a hairstyle", 4) == 1);  // nothing to select on: no extra draws
   // Candidate 0 is the row's own noise stream; the others are distinct per row and per candidate.
   CHECK(haar::candidate_noise_id(7, 0) == 7);
   CHECK(haar::candidate_noise_id(7, 1) != 7);
@@ -229,6 +231,11 @@ TEST_CASE("sample_best_of returns, per row, the sample of the candidate it chose
     };
     for (int cand = 0; cand < 3; ++cand) CHECK(satisfied(cand) <= satisfied(chosen[r]));
   }
+  // A prompt that states nothing gets its plain sample, even among prompts that do.
+  const haar::TextCondition c2 = model.encode({"long wavy hair", "a hairstyle"});
+  const torch::Tensor mixed = haar::sample_best_of(model, c2, {"long wavy hair", "a hairstyle"}, ids, g, 3, t.head, guides, {}, &chosen);
+  CHECK(chosen[1] == 0);
+  CHECK(torch::allclose(mixed[1], haar::sample_latents(*model.net(), c2, ids, g)[1], 1e-4, 1e-5));
   CHECK_THROWS_AS(haar::sample_best_of(model, c, {"long hair"}, ids, g, 2, t.head, guides), haar::ShapeError);
   CHECK_THROWS_AS(haar::sample_best_of(model, c, prompts, ids, g, 0, t.head, guides), haar::ConfigError);
 }

@@ -12,6 +12,10 @@ namespace haar {
 
 std::uint64_t candidate_noise_id(std::uint64_t id, int c) { return c == 0 ? id : derive_seed(id, "candidate", static_cast<std::uint64_t>(c)); }
 
+int candidates_for(const std::string& prompt, int candidates) {
+  return caption_agreement(parse_caption(prompt), HairAttributes{}).mentioned > 0 ? candidates : 1;
+}
+
 std::size_t best_candidate(const CaptionAttributes& said, const std::vector<HairAttributes>& measured) {
   std::size_t best = 0;
   int best_score = -1;
@@ -33,14 +37,17 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
   if (chosen) chosen->assign(rows, 0);
   if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, options, progress);
 
-  // Row-major candidates: row r's candidate c is draw r·N + c.
-  std::vector<std::int64_t> source;
+  // Candidate c of row r is draw first[r] + c.
+  std::vector<std::int64_t> source, first;
   std::vector<std::uint64_t> ids;
-  for (std::size_t r = 0; r < rows; ++r)
-    for (int c = 0; c < candidates; ++c) {
+  for (std::size_t r = 0; r < rows; ++r) {
+    first.push_back(static_cast<std::int64_t>(ids.size()));
+    for (int c = 0; c < candidates_for(prompts[r], candidates); ++c) {
       source.push_back(static_cast<std::int64_t>(r));
       ids.push_back(candidate_noise_id(noise_ids[r], c));
     }
+  }
+  first.push_back(static_cast<std::int64_t>(ids.size()));
   const TextCondition all = select_rows(cond, torch::tensor(source, torch::kLong).to(cond.context.device()));
   const torch::Tensor z = sample_latents(*model.net(), all, ids, options, progress);
 
@@ -48,21 +55,24 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
   const HeadLandmarks landmarks = head_landmarks(head);
   std::vector<std::int64_t> keep;
   for (std::size_t r = 0; r < rows; ++r) {
-    const CaptionAttributes said = parse_caption(prompts[r]);
-    std::vector<HairAttributes> measured;
-    for (int c = 0; c < candidates; ++c) {
-      const auto i = static_cast<std::int64_t>(r) * candidates + c;
-      const Strands s = decode_latent_map(*model.vae(), guides, guide_latent_map(z[i], model.config().latents, guides), model.device());
-      measured.push_back(measure_attributes(s, head, landmarks));
-      spdlog::debug("best of {}: \"{}\" candidate {}: length {}, texture {}, bangs {}", candidates, prompts[r], c, to_string(measured.back().length),
-                    to_string(measured.back().texture), to_string(measured.back().bangs));
+    const std::int64_t n = first[r + 1] - first[r];
+    std::size_t best = 0;
+    if (n > 1) {
+      const CaptionAttributes said = parse_caption(prompts[r]);
+      std::vector<HairAttributes> measured;
+      for (std::int64_t c = 0; c < n; ++c) {
+        const torch::Tensor zc = z[first[r] + c];
+        const Strands s = decode_latent_map(*model.vae(), guides, guide_latent_map(zc, model.config().latents, guides), model.device());
+        measured.push_back(measure_attributes(s, head, landmarks));
+        spdlog::debug("best of {}: \"{}\" candidate {}: length {}, texture {}, bangs {}", n, prompts[r], c, to_string(measured.back().length),
+                      to_string(measured.back().texture), to_string(measured.back().bangs));
+      }
+      best = best_candidate(said, measured);
+      const CaptionAgreement a = caption_agreement(said, measured[best]);
+      spdlog::debug("best of {}: \"{}\" keeps candidate {} ({} of {} stated attributes measured)", n, prompts[r], best, a.satisfied, a.mentioned);
     }
-    const std::size_t best = best_candidate(said, measured);
     if (chosen) (*chosen)[r] = static_cast<int>(best);
-    const CaptionAgreement a = caption_agreement(said, measured[best]);
-    spdlog::debug("best of {}: \"{}\" keeps candidate {} ({} of {} stated attributes measured)", candidates, prompts[r], best, a.satisfied,
-                  a.mentioned);
-    keep.push_back(static_cast<std::int64_t>(r) * candidates + static_cast<std::int64_t>(best));
+    keep.push_back(first[r] + static_cast<std::int64_t>(best));
   }
   return z.index_select(0, torch::tensor(keep, torch::kLong).to(z.device()));
 }

@@ -20,10 +20,13 @@ namespace haar {
 // plain sampling and its result does not change when more are asked for.
 std::uint64_t candidate_noise_id(std::uint64_t id, int c);
 
+// Draws a prompt gets: `candidates`, or 1 when it states nothing the parser knows (nothing to select on).
+int candidates_for(const std::string& prompt, int candidates);
+
 // Index of the first candidate with the most stated attributes satisfied (caption_agreement).
 std::size_t best_candidate(const CaptionAttributes& said, const std::vector<HairAttributes>& measured);
 
-// sample_latents for rows (cond row i, prompts[i], noise_ids[i]) with `candidates` ≥ 1 draws each;
+// sample_latents for rows (cond row i, prompts[i], noise_ids[i]) with candidates_for(prompts[i]) draws each;
 // candidates are decoded on `guides` and measured on `head`. Returns the kept normalised latents
 // [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index.
 torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, const std::vector<std::string>& prompts,

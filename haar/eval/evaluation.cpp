@@ -136,7 +136,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   const auto generate = [&](const std::vector<std::string>& ps, std::uint64_t first_id, const char* label) {
     std::vector<std::uint64_t> ids(ps.size());
     for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = first_id + i;
-    Progress bar(label, static_cast<std::int64_t>(ps.size()) * o.candidates * evaluations_per_sample(o.sampling.sampler.sampler, o.sampling.steps));
+    std::int64_t draws = 0;
+    for (const auto& p : ps) draws += candidates_for(p, o.candidates);
+    Progress bar(label, draws * evaluations_per_sample(o.sampling.sampler.sampler, o.sampling.steps));
     const torch::Tensor z =
         sample_best_of(model, model.encode(ps), ps, ids, o.sampling, o.candidates, head, guides, [&](std::int64_t d, std::int64_t) { bar.set(d); });
     bar.done();
