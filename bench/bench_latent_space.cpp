@@ -85,10 +85,9 @@ void print_class_worth(const torch::Tensor& texels, const std::vector<std::int64
     const torch::Tensor g = texels.index_select(0, torch::tensor(idx, torch::kLong));
     Class c;
     c.mean = g.mean(0);
-    const torch::Tensor res = (g - c.mean).reshape({-1, g.size(2)});
-    auto [l, v] = torch::linalg_eigh(res.t().mm(res) / static_cast<double>(res.size(0)));
-    c.lambda = l.clamp_min(0);
-    c.vectors = v;
+    const Spectrum sp = principal((g - c.mean).reshape({-1, g.size(2)}));
+    c.lambda = sp.values.clamp_min(0);
+    c.vectors = sp.vectors;
     c.log_prior = std::log(static_cast<double>(idx.size()) / static_cast<double>(fitted));
     for (std::int64_t r : eval[k]) {
       rows.push_back(r);

@@ -12,9 +12,13 @@ namespace haar {
 
 std::uint64_t candidate_noise_id(std::uint64_t id, int c) { return c == 0 ? id : derive_seed(id, "candidate", static_cast<std::uint64_t>(c)); }
 
-int candidates_for(const std::string& prompt, int candidates) {
-  return caption_agreement(parse_caption(prompt), HairAttributes{}).mentioned > 0 ? candidates : 1;
-}
+namespace {
+
+bool states_anything(const CaptionAttributes& said) { return caption_agreement(said, HairAttributes{}).mentioned > 0; }
+
+}  // namespace
+
+int candidates_for(const std::string& prompt, int candidates) { return states_anything(parse_caption(prompt)) ? candidates : 1; }
 
 std::size_t best_candidate(const CaptionAttributes& said, const std::vector<HairAttributes>& measured) {
   std::size_t best = 0;
@@ -38,11 +42,13 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
   if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, options, progress);
 
   // Candidate c of row r is draw first[r] + c.
+  std::vector<CaptionAttributes> said;
   std::vector<std::int64_t> source, first;
   std::vector<std::uint64_t> ids;
   for (std::size_t r = 0; r < rows; ++r) {
+    said.push_back(parse_caption(prompts[r]));
     first.push_back(static_cast<std::int64_t>(ids.size()));
-    for (int c = 0; c < candidates_for(prompts[r], candidates); ++c) {
+    for (int c = 0; c < (states_anything(said.back()) ? candidates : 1); ++c) {
       source.push_back(static_cast<std::int64_t>(r));
       ids.push_back(candidate_noise_id(noise_ids[r], c));
     }
@@ -58,7 +64,6 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
     const std::int64_t n = first[r + 1] - first[r];
     std::size_t best = 0;
     if (n > 1) {
-      const CaptionAttributes said = parse_caption(prompts[r]);
       std::vector<HairAttributes> measured;
       for (std::int64_t c = 0; c < n; ++c) {
         const torch::Tensor zc = z[first[r] + c];
@@ -67,8 +72,8 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
         spdlog::debug("best of {}: \"{}\" candidate {}: length {}, texture {}, bangs {}", n, prompts[r], c, to_string(measured.back().length),
                       to_string(measured.back().texture), to_string(measured.back().bangs));
       }
-      best = best_candidate(said, measured);
-      const CaptionAgreement a = caption_agreement(said, measured[best]);
+      best = best_candidate(said[r], measured);
+      const CaptionAgreement a = caption_agreement(said[r], measured[best]);
       spdlog::debug("best of {}: \"{}\" keeps candidate {} ({} of {} stated attributes measured)", n, prompts[r], best, a.satisfied, a.mentioned);
     }
     if (chosen) (*chosen)[r] = static_cast<int>(best);
