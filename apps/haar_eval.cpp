@@ -38,6 +38,10 @@ int main(int argc, char** argv) {
   app.add_option("--candidates", o.candidates, "Best of N per sample, as haar_sample --candidates (1 = the model alone)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
+  std::string classifier;
+  double classifier_scale = 0;
+  app.add_option("--classifier", classifier, "Attribute classifier for --classifier-scale (default: the model's classifier.safetensors)");
+  app.add_option("--classifier-scale", classifier_scale, "Attribute classifier guidance scale, as haar_sample (0 = off)")->capture_default_str();
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
@@ -50,6 +54,7 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
+    o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());
     return 0;

@@ -71,6 +71,13 @@ int main(int argc, char** argv) {
                  "(length, texture, bangs, parting, volume); N times the denoising time")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
+  std::string classifier;
+  double classifier_scale = 0;
+  app.add_option("--classifier", classifier, "Attribute classifier for --classifier-scale (default: the model's classifier.safetensors)");
+  app.add_option("--classifier-scale", classifier_scale,
+                 "Classifier guidance: steer each sample toward the length, texture and bangs its prompt states, by the gradient of a "
+                 "noisy-map attribute classifier (train_classifier); 0 = off")
+      ->capture_default_str();
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
@@ -93,6 +100,8 @@ int main(int argc, char** argv) {
     if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
     if (candidates > 1 && prompts.empty())
       throw ConfigError("--candidates: best-of-N measures samples against a prompt's words; use it with --prompt/--prompts");
+    if (classifier_scale != 0 && prompts.empty())
+      throw ConfigError("--classifier-scale: guidance steers toward a prompt's words; use it with --prompt/--prompts");
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
@@ -134,6 +143,7 @@ int main(int argc, char** argv) {
     }
 
     // Everything that can fail cheaply fails before the sampling work.
+    const AttributeGuidance guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     fs::create_directories(out);
     const ScalpMap target =
         strands > 0 || resolution
@@ -145,6 +155,7 @@ int main(int argc, char** argv) {
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
+    g.guidance = guidance;
     std::int64_t draws = 0;
     for (const auto& l : labels) draws += candidates_for(l, candidates);
     Progress bar("denoise", draws * evaluations_per_sample(so.sampler, steps));
@@ -162,7 +173,8 @@ int main(int argc, char** argv) {
       const auto files = write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
-                                                {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])}});
+                                                {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
+                                                {"classifier_scale", fmt::format("{}", g.guidance.active() ? g.guidance.scale : 0.0)}});
       if (!sheet.empty()) {
         RenderOptions ro = preview_render_options(384);
         ro.view = View::ThreeQuarter;

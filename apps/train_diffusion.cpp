@@ -13,24 +13,22 @@ int main(int argc, char** argv) {
   CLI::App app{"train_diffusion: train the text-conditioned diffusion model on a dataset's latent hair maps"};
   CommonOptions common;
   add_common_options(app, common);
-  std::string config_path, out = "runs/diffusion", dataset, latents;
-  bool resume = false;
-  std::int64_t steps = 0;
-  app.add_option("--config", config_path, "Training config (configs/diffusion/cpu.yaml or paper.yaml)")->required();
-  app.add_option("--out", out, "Run directory: checkpoints, metrics.jsonl, preview.png, model/")->capture_default_str();
-  app.add_option("--data", dataset, "Dataset (.h5) with its latent store; overrides data.dataset");
+  TrainingFlags t;
+  t.out = "runs/diffusion";
+  add_training_options(app, t, "Training config (configs/diffusion/cpu.yaml or paper.yaml)",
+                       "Run directory: checkpoints, metrics.jsonl, preview.png, model/",
+                       "Dataset (.h5) with its latent store; overrides data.dataset");
+  std::string latents;
   app.add_option("--latents", latents, "Latent store (haar_data encode --out); overrides data.latents");
-  app.add_option("--steps", steps, "Overrides train.steps")->check(CLI::PositiveNumber);
-  app.add_flag("--resume", resume, "Continue the run in --out from its newest checkpoint");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
-    ConfigReader root = ConfigReader::from_file(config_path);
+    ConfigReader root = ConfigReader::from_file(t.config);
     DiffusionTrainingConfig config = read_diffusion_training_config(root);
-    if (!dataset.empty()) config.data.dataset = dataset;
+    if (!t.dataset.empty()) config.data.dataset = t.dataset;
     if (!latents.empty()) config.data.latents = latents;
-    if (steps) config.train.steps = steps;
+    if (t.steps) config.train.steps = t.steps;
     config.train.seed = common.seed;
     const torch::Device device(device_name(select_device(common.device)));
-    return train_diffusion(config, out, resume, device) ? 0 : 130;
+    return train_diffusion(config, t.out, t.resume, device) ? 0 : 130;
   });
 }

@@ -26,6 +26,7 @@
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
+#include "haar/train/classifier_training.h"
 #include "haar/train/diffusion_training.h"
 #include "test_util.h"
 #include "tiny_dataset.h"
@@ -238,6 +239,53 @@ TEST_CASE("sample_best_of returns, per row, the sample of the candidate it chose
   CHECK(torch::allclose(mixed[1], haar::sample_latents(*model.net(), c2, ids, g)[1], 1e-4, 1e-5));
   CHECK_THROWS_AS(haar::sample_best_of(model, c, {"long hair"}, ids, g, 2, t.head, guides), haar::ShapeError);
   CHECK_THROWS_AS(haar::sample_best_of(model, c, prompts, ids, g, 0, t.head, guides), haar::ConfigError);
+}
+
+TEST_CASE("train_classifier → classifier-guided sampling at toy size", "[diffusion][guidance][train]") {
+  TinyRun t("diffusion_classifier", 4);
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  const auto classifier_config = [&](const fs::path& model) {
+    haar::ConfigReader root =
+        haar::ConfigReader::from_string("model: " + model.string() +
+                                            "\n"
+                                            "data: {dataset: " +
+                                            t.data.string() +
+                                            ", batch_size: 4, val_sigmas: [0.5, 8]}\n"
+                                            "classifier: {width: 8}\n"
+                                            "train: {steps: 4, lr: 1.0e-3, log_every: 2, checkpoint_every: 2, validate_every: 4}\n",
+                                        "tiny_classifier.yaml");
+    return haar::read_classifier_training_config(root);
+  };
+  const fs::path run = t.dir / "classifier";
+  REQUIRE(haar::train_classifier(classifier_config(t.run / "model"), run, false, torch::kCPU));
+  REQUIRE(fs::exists(run / "classifier.safetensors"));
+  const std::string metrics = haar::testing::read_text(run / "metrics.jsonl");
+  CHECK(metrics.find("texture_acc@0.5") != std::string::npos);
+  CHECK(metrics.find("length_acc@8") != std::string::npos);
+  CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.run / "model"), run, false, torch::kCPU), haar::ConfigError);  // run exists
+  CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.dir / "no_model"), t.dir / "c2", false, torch::kCPU), haar::IoError);
+  CHECK_THROWS(haar::read_classifier_training_config(*std::make_unique<haar::ConfigReader>(
+      haar::ConfigReader::from_string("model: m\ndata: {dataset: d, sigma_min: 9, sigma_max: 1}\n", "bad.yaml"))));
+
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  const std::vector<std::string> prompts = {"long straight hair", "a hairstyle"};
+  const haar::TextCondition c = model.encode(prompts);
+  const std::vector<std::uint64_t> ids = {1, 2};
+  haar::GenerateOptions g;
+  g.steps = 4;
+  g.seed = 3;
+  const torch::Tensor plain = haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides);
+  g.guidance = haar::attribute_guidance(model.dir(), (run / "classifier.safetensors").string(), 3.0, model.config().latents, torch::kCPU);
+  REQUIRE(g.guidance.active());
+  const torch::Tensor guided = haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides);
+  REQUIRE(guided.sizes() == plain.sizes());
+  CHECK(torch::isfinite(guided).all().item<bool>());
+  CHECK(torch::equal(guided, haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides)));  // seeded
+  CHECK(guided[0].sub(plain[0]).abs().max().item<double>() > 1e-6);                                 // steered
+  CHECK(torch::equal(guided[1], plain[1]));                                                         // states nothing: untouched
+  CHECK(haar::sample_best_of(model, c, prompts, ids, g, 2, t.head, guides).sizes() == plain.sizes());
+  CHECK_THROWS_AS(haar::sample_latents(*model.net(), c, ids, g), haar::ShapeError);  // guidance without allowed classes
 }
 
 TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisation", "[diffusion][train]") {

@@ -19,6 +19,15 @@ std::string first_line(const std::string& s) {
 
 }  // namespace
 
+void add_training_options(CLI::App& app, TrainingFlags& f, const std::string& config_help, const std::string& out_help,
+                          const std::string& data_help) {
+  app.add_option("--config", f.config, config_help)->required();
+  app.add_option("--out", f.out, out_help)->capture_default_str();
+  app.add_option("--data", f.dataset, data_help);
+  app.add_option("--steps", f.steps, "Overrides train.steps")->check(CLI::PositiveNumber);
+  app.add_flag("--resume", f.resume, "Continue the run in --out from its newest checkpoint");
+}
+
 void add_precision_option(CLI::App& app, std::string& precision) {
   app.add_option("--precision", precision,
                  "Inference precision: fp32 | bf16 (U-Net: bf16 weights and layer activations, norms, softmax and the residual stream in fp32; mlp "

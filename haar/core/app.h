@@ -19,6 +19,15 @@ struct CommonOptions {
 };
 
 void add_common_options(CLI::App& app, CommonOptions& opts);
+// The flags every trainer shares: --config (required), --out (default: what `flags.out` holds), --data,
+// --steps and --resume, with the given --help texts.
+struct TrainingFlags {
+  std::string config, out, dataset;
+  std::int64_t steps = 0;
+  bool resume = false;
+};
+void add_training_options(CLI::App& app, TrainingFlags& flags, const std::string& config_help, const std::string& out_help,
+                          const std::string& data_help);
 // --precision fp32|bf16 of the tools that run the U-Net (unet.h Precision).
 void add_precision_option(CLI::App& app, std::string& precision);
 

@@ -39,7 +39,10 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
     throw ShapeError("sample_best_of: " + std::to_string(prompts.size()) + " prompts and " + std::to_string(cond.batch()) + " conditions for " +
                      std::to_string(rows) + " noise ids");
   if (chosen) chosen->assign(rows, 0);
-  if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, options, progress);
+  GenerateOptions o = options;
+  if (o.guidance.active() && !o.guidance.mask.defined()) o.guidance.mask = scalp_mask(guides);
+  const torch::Tensor allowed = o.guidance.active() ? allowed_classes(prompts) : torch::Tensor();
+  if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, o, progress, {}, allowed);
 
   // Candidate c of row r is draw first[r] + c.
   std::vector<CaptionAttributes> said;
@@ -54,8 +57,9 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
     }
   }
   first.push_back(static_cast<std::int64_t>(ids.size()));
-  const TextCondition all = select_rows(cond, torch::tensor(source, torch::kLong).to(cond.context.device()));
-  const torch::Tensor z = sample_latents(*model.net(), all, ids, options, progress);
+  const torch::Tensor source_rows = torch::tensor(source, torch::kLong);
+  const TextCondition all = select_rows(cond, source_rows.to(cond.context.device()));
+  const torch::Tensor z = sample_latents(*model.net(), all, ids, o, progress, {}, allowed.defined() ? allowed.index_select(0, source_rows) : allowed);
 
   torch::NoGradGuard no_grad;
   const HeadLandmarks landmarks = head_landmarks(head);

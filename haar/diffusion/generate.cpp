@@ -35,8 +35,8 @@ DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, double
 
 }  // namespace
 
-torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
-                             const GenerateOptions& o, const SampleProgressFn& progress, const torch::Tensor& initial) {
+torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids, const GenerateOptions& o,
+                             const SampleProgressFn& progress, const torch::Tensor& initial, const torch::Tensor& allowed) {
   const std::int64_t n = cond.batch();
   if (static_cast<std::int64_t>(noise_ids.size()) != n)
     throw ShapeError("sample_latents: " + std::to_string(noise_ids.size()) + " noise ids for " + std::to_string(n) + " conditions");
@@ -46,6 +46,8 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
   if (initial.defined() && initial.sizes() != torch::IntArrayRef{n, C, P, P})
     throw ShapeError("sample_latents: initial state " + c10::str(initial.sizes()) + " must be [" + std::to_string(n) + ", " +
                      std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "]");
+  if (o.guidance.active() && (!allowed.defined() || allowed.size(0) != n))
+    throw ShapeError("sample_latents: attribute guidance needs the allowed classes of all " + std::to_string(n) + " rows");
   const torch::Device device = cond.context.device();
   const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
   const std::int64_t total = n * evaluations_per_sample(o.sampler.sampler, o.steps);
@@ -65,7 +67,8 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
       return torch::stack(rows).to(device);
     };
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
-    const DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
+    DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
+    if (o.guidance.active()) denoise = attribute_guided(std::move(denoise), o.guidance, allowed.slice(0, start, stop).to(device));
     // Drawn even when `initial` replaces it, so the ancestral noise that follows is the same either way.
     const torch::Tensor seeded = draw() * sigmas.front();
     const torch::Tensor x = initial.defined() ? initial.slice(0, start, stop).to(device) : seeded;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <vector>
 
+#include "haar/diffusion/attribute_guidance.h"
 #include "haar/diffusion/sampling.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/scalp.h"
@@ -26,6 +27,7 @@ struct GenerateOptions {
   double cfg_scale = 1.5;
   std::uint64_t seed = 0;
   int batch = 8;  // samples denoised together (each is two rows with CFG)
+  AttributeGuidance guidance;  // classifier guidance on top of CFG (attribute_guidance.h); off by default
 };
 
 // Sample i of a run draws all its noise (initial and ancestral) from stream (seed, "sample", noise_id[i]):
@@ -33,9 +35,11 @@ struct GenerateOptions {
 // noise (interpolation). Returns normalised latents [N, C, P, P].
 using SampleProgressFn = std::function<void(std::int64_t done_evaluations, std::int64_t total_evaluations)>;
 // `initial` [N, C, P, P], when given, replaces the seeded start (it is the state at σ_max, e.g. from
-// invert_latents); ancestral noise still comes from the seeded streams.
+// invert_latents); ancestral noise still comes from the seeded streams. `allowed` [N, K] (allowed_classes)
+// is what options.guidance steers each row toward; it is required when the guidance is active.
 torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
-                             const GenerateOptions& options, const SampleProgressFn& progress = {}, const torch::Tensor& initial = {});
+                             const GenerateOptions& options, const SampleProgressFn& progress = {}, const torch::Tensor& initial = {},
+                             const torch::Tensor& allowed = {});
 
 // The σ_max state from which options' schedule, condition and guidance lead back to the normalised
 // latents x0 [N, C, P, P] (invert() on the guided denoiser). Deterministic samplers only use it well.

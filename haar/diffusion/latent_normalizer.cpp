@@ -1,5 +1,8 @@
 #include "haar/diffusion/latent_normalizer.h"
 
+#include <cstdio>
+
+#include "haar/core/cache_file.h"
 #include "haar/core/error.h"
 #include "haar/core/safetensors.h"
 #include "haar/core/shape_string.h"
@@ -50,6 +53,17 @@ torch::Tensor LatentNormalizer::normalise(const torch::Tensor& raw, const torch:
 
 torch::Tensor LatentNormalizer::denormalise(const torch::Tensor& normalised, const torch::Tensor& mask) const {
   return apply_channels(normalised, mean, inverse, false, mask);
+}
+
+std::string LatentNormalizer::fingerprint() const {
+  std::uint64_t h = 0xCBF29CE484222325ull;
+  for (const torch::Tensor& t : {mean, forward}) {
+    const torch::Tensor c = t.to(torch::kCPU, torch::kFloat).contiguous();
+    h = fnv1a(c.data_ptr<float>(), static_cast<std::size_t>(c.numel()) * sizeof(float), h);
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
 }
 
 void LatentNormalizer::save(const std::filesystem::path& path) const {

@@ -59,12 +59,6 @@ DiffusionPreviewConfig read_preview_config(ConfigReader c) {
   return p;
 }
 
-// Training captions of a split, flattened: caption k belongs to hairstyle owner[k].
-struct CaptionTable {
-  std::vector<std::string> text;
-  std::vector<std::int64_t> first, count;  // per hairstyle
-};
-
 // The conditions of every caption, computed per batch from a table of tokens (transformer: the text
 // encoder is trained, so it must run inside the step) or looked up once (frozen sources).
 class ConditionSource {
@@ -99,27 +93,6 @@ class ConditionSource {
   TokenBatch tokens_;
   TextCondition fixed_;
 };
-
-struct SplitMaps {
-  torch::Tensor maps;  // [N, C, T, T] float16 (raw latents)
-  CaptionTable captions;
-};
-
-SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split split, int max_count) {
-  SplitMaps s;
-  std::vector<torch::Tensor> maps;
-  for (std::size_t i = 0; i < dataset.size(); ++i) {
-    const DatasetRecord& r = dataset.record(i);
-    if (r.split != split || r.captions.empty()) continue;
-    if (max_count > 0 && static_cast<int>(maps.size()) >= max_count) break;
-    maps.push_back(store.map(i).latents.to(torch::kHalf));
-    s.captions.first.push_back(static_cast<std::int64_t>(s.captions.text.size()));
-    s.captions.count.push_back(static_cast<std::int64_t>(r.captions.size()));
-    s.captions.text.insert(s.captions.text.end(), r.captions.begin(), r.captions.end());
-  }
-  if (!maps.empty()) s.maps = torch::stack(maps);
-  return s;
-}
 
 // In-scalp latents [M, C] of at most 128 hairstyles: what the latent normalisation is measured on.
 torch::Tensor in_scalp_latents(const torch::Tensor& maps, const torch::Tensor& mask) {
@@ -164,6 +137,39 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   return c;
 }
 
+SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split split, int max_count) {
+  SplitMaps s;
+  std::vector<torch::Tensor> maps;
+  for (std::size_t i = 0; i < dataset.size(); ++i) {
+    const DatasetRecord& r = dataset.record(i);
+    if (r.split != split || r.captions.empty()) continue;
+    if (max_count > 0 && static_cast<int>(maps.size()) >= max_count) break;
+    maps.push_back(store.map(i).latents.to(torch::kHalf));
+    s.records.push_back(i);
+    s.captions.first.push_back(static_cast<std::int64_t>(s.captions.text.size()));
+    s.captions.count.push_back(static_cast<std::int64_t>(r.captions.size()));
+    s.captions.text.insert(s.captions.text.end(), r.captions.begin(), r.captions.end());
+  }
+  if (!maps.empty()) s.maps = torch::stack(maps);
+  return s;
+}
+
+std::unique_ptr<LatentStore> open_latent_store(const Dataset& dataset, const std::string& latents, int P, int channels) {
+  const fs::path path = latents.empty() ? latent_store_path(dataset.path()) : fs::path(latents);
+  if (!fs::exists(path))
+    throw IoError(path.string() + ": no latent store; make it with `haar_data encode --vae VAE " + dataset.path().string() + "`");
+  auto store = std::make_unique<LatentStore>(path);
+  if (store->size() != dataset.size())
+    throw IoError(path.string() + " holds " + std::to_string(store->size()) + " maps for " + std::to_string(dataset.size()) +
+                  " hairstyles; re-run haar_data encode");
+  if (store->T() % P)
+    throw ConfigError("model.latents.guide_resolution " + std::to_string(P) + " must divide the latent store's T = " + std::to_string(store->T()));
+  if (store->channels() != channels)
+    throw ConfigError("the model has " + std::to_string(channels) + " latent channels but the latent store " + path.string() + " has " +
+                      std::to_string(store->channels()));
+  return store;
+}
+
 torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig& d, double sigma_data) {
   // u = 0 or 1 exactly would give σ = 0 or ∞ under the log-normal.
   const torch::Tensor uu = u.to(torch::kDouble).clamp(1e-12, 1 - 1e-12);
@@ -200,18 +206,10 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
     throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
   const Dataset dataset(c.data.dataset);
-  const fs::path store_path = c.data.latents.empty() ? latent_store_path(c.data.dataset) : fs::path(c.data.latents);
-  if (!fs::exists(store_path))
-    throw IoError(store_path.string() + ": no latent store; make it with `haar_data encode --vae VAE " + c.data.dataset + "`");
-  const LatentStore store(store_path);
-  if (store.size() != dataset.size())
-    throw IoError(store_path.string() + " holds " + std::to_string(store.size()) + " maps for " + std::to_string(dataset.size()) +
-                  " hairstyles; re-run haar_data encode");
-  const int P = c.model.guide_resolution, T = store.T();
-  if (T % P) throw ConfigError("model.latents.guide_resolution " + std::to_string(P) + " must divide the latent store's T = " + std::to_string(T));
-  if (store.channels() != c.model.unet.in_channels)
-    throw ConfigError("model.unet.in_channels is " + std::to_string(c.model.unet.in_channels) + " but the latents have " +
-                      std::to_string(store.channels()) + " channels");
+  const int P = c.model.guide_resolution;
+  const std::unique_ptr<LatentStore> store_ptr = open_latent_store(dataset, c.data.latents, P, c.model.unet.in_channels);
+  const LatentStore& store = *store_ptr;
+  const int T = store.T();
 
   fs::create_directories(run_dir);
   write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << c.resolved_yaml << '\n'; }, false);
