@@ -42,6 +42,11 @@ int main(int argc, char** argv) {
   double classifier_scale = 0;
   app.add_option("--classifier", classifier, "Attribute classifier for --classifier-scale (default: the model's classifier.safetensors)");
   app.add_option("--classifier-scale", classifier_scale, "Attribute classifier guidance scale, as haar_sample (0 = off)")->capture_default_str();
+  app.add_option("--texture-guidance", o.sampling.texture.scale,
+                 "Texture guidance: bend the strands decoded from each step's denoised latents toward the curvature of the texture the "
+                 "prompt states, keeping their lengths (about 2x the denoising time; measured in docs/eval/report.md); 0 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);

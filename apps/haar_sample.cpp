@@ -78,6 +78,12 @@ int main(int argc, char** argv) {
                  "Classifier guidance: steer each sample toward the length, texture and bangs its prompt states, by the gradient of a "
                  "noisy-map attribute classifier (train_classifier); 0 = off")
       ->capture_default_str();
+  double texture_guidance = 0;
+  app.add_option("--texture-guidance", texture_guidance,
+                 "Texture guidance: bend the strands decoded from each step's denoised latents toward the curvature of the texture the "
+                 "prompt states, keeping their lengths (about 2x the denoising time; measured in docs/eval/report.md); 0 = off")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
@@ -100,8 +106,8 @@ int main(int argc, char** argv) {
     if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
     if (candidates > 1 && prompts.empty())
       throw ConfigError("--candidates: best-of-N measures samples against a prompt's words; use it with --prompt/--prompts");
-    if (classifier_scale != 0 && prompts.empty())
-      throw ConfigError("--classifier-scale: guidance steers toward a prompt's words; use it with --prompt/--prompts");
+    if ((classifier_scale != 0 || texture_guidance != 0) && prompts.empty())
+      throw ConfigError("--classifier-scale/--texture-guidance: guidance steers toward a prompt's words; use it with --prompt/--prompts");
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
@@ -156,6 +162,7 @@ int main(int argc, char** argv) {
     g.sampler = so;
     g.batch = batch;
     g.guidance = guidance;
+    g.texture.scale = texture_guidance;
     std::int64_t draws = 0;
     for (const auto& l : labels) draws += candidates_for(l, candidates);
     Progress bar("denoise", draws * evaluations_per_sample(so.sampler, steps));
@@ -174,7 +181,8 @@ int main(int argc, char** argv) {
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
-                                                {"classifier_scale", fmt::format("{}", g.guidance.active() ? g.guidance.scale : 0.0)}});
+                                                {"classifier_scale", fmt::format("{}", g.guidance.active() ? g.guidance.scale : 0.0)},
+                                                {"texture_guidance", fmt::format("{}", g.texture.scale)}});
       if (!sheet.empty()) {
         RenderOptions ro = preview_render_options(384);
         ro.view = View::ThreeQuarter;

@@ -1,13 +1,17 @@
-// Attribute classifier guidance: the classes a caption allows, the log-probability of an allowed set, the
+// Attribute classifier and texture guidance: the classes a caption allows, the log-probability of an allowed set, the
 // classifier's mask and gradient, its file, and the guided denoiser.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 
 #include "haar/core/error.h"
 #include "haar/data/attributes.h"
 #include "haar/diffusion/attribute_guidance.h"
 #include "haar/diffusion/latent_normalizer.h"
+#include "haar/diffusion/texture_guidance.h"
+#include "haar/eval/attributes.h"
 #include "test_util.h"
+#include "torch_test_util.h"
 
 namespace {
 
@@ -141,4 +145,71 @@ TEST_CASE("classifier files round-trip and are refused for another latent space"
   CHECK_FALSE(haar::attribute_guidance(dir / "nowhere", "", 0.0, ours, torch::kCPU).active());
   CHECK_THROWS_AS(haar::attribute_guidance(dir, "", 1.0, ours, torch::kCPU), haar::ConfigError);
   CHECK(haar::attribute_guidance(dir, (dir / "c.safetensors").string(), 1.0, ours, torch::kCPU).active());
+}
+
+TEST_CASE("strand_curvature is the texture measurement's turning per metre, differentiably", "[guidance]") {
+  torch::manual_seed(2);
+  const torch::Tensor pts = torch::randn({3, 20, 3}).mul(0.01).cumsum(1);
+  const torch::Tensor k = haar::strand_curvature(pts, 4);
+  for (int i = 0; i < 3; ++i) {
+    const torch::Tensor p = pts[i].slice(0, 4).contiguous();
+    haar::RowMatrix3f m(p.size(0), 3);
+    std::memcpy(m.data(), p.data_ptr<float>(), sizeof(float) * static_cast<std::size_t>(p.numel()));
+    CHECK(k[i].item<double>() == Approx(haar::mean_curvature(m)).epsilon(1e-4));
+  }
+  // A straight strand turns 0; a quarter circle of radius 5 cm in 50 points turns ≈ 1/r.
+  const torch::Tensor t = torch::linspace(0, 1, 50).unsqueeze(1);
+  CHECK(haar::strand_curvature(torch::cat({t, t * 2, t * 0}, 1).unsqueeze(0), 0).item<double>() == Approx(0).margin(1e-3));
+  const torch::Tensor a = torch::linspace(0, M_PI / 2, 50);
+  const torch::Tensor arc = torch::stack({a.cos(), a.sin(), torch::zeros_like(a)}, 1).mul(0.05).unsqueeze(0);
+  CHECK(haar::strand_curvature(arc, 0).item<double>() == Approx(20.0).epsilon(0.03));
+  CHECK_THROWS_AS(haar::strand_curvature(arc.slice(1, 0, 5), 10), haar::ShapeError);
+}
+
+TEST_CASE("texture guidance targets the stated texture's curvature and keeps strand lengths", "[guidance]") {
+  const torch::Tensor allowed = haar::allowed_classes(std::vector<std::string>{"long curly hair", "a hairstyle", "short straight hair"});
+  const torch::Tensor targets = haar::texture_targets(allowed);
+  CHECK(targets[0].item<double>() == Approx(79.0).epsilon(1e-5));
+  CHECK(targets[1].item<double>() == 0.0);
+  CHECK(targets[2].item<double>() == Approx(8.0).epsilon(1e-5));
+  CHECK_THROWS_AS(haar::texture_targets(allowed.slice(1, 0, 4)), haar::ShapeError);
+
+  torch::manual_seed(9);
+  haar::TextureGuidance g;
+  g.vae = haar::StrandVAE(haar::testing::tiny_strand_vae_options(8));
+  g.vae->eval();
+  {
+    torch::NoGradGuard no_grad;  // the decoder's last layer starts at zero (straight, zero-length strands)
+    for (auto& p : g.vae->parameters()) p.add_(torch::randn_like(p) * 0.1);
+  }
+  g.latents = haar::LatentNormalizer::scale(8, 1.0);
+  g.mask = ring_mask();
+  const haar::DenoiseFn plain = [](const torch::Tensor& x, double) { return x; };
+  const torch::Tensor x = torch::randn({2, 8, 8, 8}) * g.mask.to(torch::kFloat);
+  const torch::Tensor tgt = torch::tensor({60.0f, 0.0f});
+  CHECK(torch::equal(haar::texture_guided(plain, g, tgt)(x, 1.0), x));  // scale 0: off
+  g.scale = 30.0;
+  const auto measure = [&](const torch::Tensor& z) {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor lat = z[0].flatten(1).index_select(1, g.mask.flatten().nonzero().squeeze(1)).t();
+    const torch::Tensor pts = g.vae->decode(lat);
+    return std::make_pair(haar::strand_curvature(pts).clamp_min(1.0).log(), pts.diff(1, 1).norm(2, -1).sum(1).log());
+  };
+  const auto error = [](const torch::Tensor& log_k) { return (log_k - std::log(60.0)).pow(2).mean().item<double>(); };
+  torch::Tensor d;
+  {
+    torch::InferenceMode inference;
+    d = haar::texture_guided(plain, g, tgt)(x, 1.0);
+  }
+  CHECK(torch::equal(d[1], x[1]));                                      // no texture stated: untouched
+  CHECK(torch::equal(haar::texture_guided(plain, g, tgt)(x, 6.0), x));  // above sigma_max
+  const auto [k0, len0] = measure(x);
+  const auto [k1, len1] = measure(d);
+  CHECK(error(k1) < error(k0));
+  // Curvature moves; lengths move only at second order.
+  const double dk = (k1 - k0).abs().mean().item<double>(), dlen = (len1 - len0).abs().mean().item<double>();
+  INFO("mean |Δ ln κ| " << dk << ", mean |Δ ln length| " << dlen);
+  REQUIRE(dk > 1e-4);
+  CHECK(dlen < 0.1 * dk);
+  CHECK_THROWS_AS(haar::texture_guided(plain, g, tgt.slice(0, 0, 1))(x, 1.0), haar::ShapeError);
 }

@@ -30,6 +30,7 @@
 #include "haar/train/diffusion_training.h"
 #include "test_util.h"
 #include "tiny_dataset.h"
+#include "torch_test_util.h"
 
 namespace fs = std::filesystem;
 
@@ -46,14 +47,7 @@ struct TinyRun {
     run = dir / "run";
     // A random tiny VAE is enough to exercise every shape and file; its latents are the data.
     torch::manual_seed(7);
-    haar::StrandVAEOptions vo;
-    vo.encoder = "conv";
-    vo.decoder = "mlp";
-    vo.latent = 16;
-    vo.encoder_width = 32;
-    vo.decoder_width = 64;
-    vo.decoder_layers = 2;
-    haar::StrandVAE vae(vo);
+    haar::StrandVAE vae(haar::testing::tiny_strand_vae_options(16));
     vae->eval();
     haar::save_strand_vae(dir / "vae.safetensors", vae);
     const haar::Dataset d(data);

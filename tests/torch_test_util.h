@@ -2,6 +2,7 @@
 // Helpers shared by the tests of LibTorch modules.
 #include <torch/torch.h>
 
+#include "haar/models/strand_vae.h"
 #include "haar/models/unet.h"
 
 namespace haar::testing {
@@ -21,6 +22,18 @@ inline UNetOptions tiny_unet_options(int channels, int context_dim) {
   o.attention_resolutions = {2};
   o.num_heads = 4;
   o.context_dim = context_dim;
+  return o;
+}
+
+// A strand VAE small enough for unit tests (conv encoder, 2-layer mlp decoder).
+inline StrandVAEOptions tiny_strand_vae_options(int latent) {
+  StrandVAEOptions o;
+  o.encoder = "conv";
+  o.decoder = "mlp";
+  o.latent = latent;
+  o.encoder_width = 32;
+  o.decoder_width = 64;
+  o.decoder_layers = 2;
   return o;
 }
 

@@ -41,7 +41,12 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
   if (chosen) chosen->assign(rows, 0);
   GenerateOptions o = options;
   if (o.guidance.active() && !o.guidance.mask.defined()) o.guidance.mask = scalp_mask(guides);
-  const torch::Tensor allowed = o.guidance.active() ? allowed_classes(prompts) : torch::Tensor();
+  if (o.texture.active() && !o.texture.vae) {
+    o.texture.vae = model.vae();
+    o.texture.latents = model.config().latents;
+    o.texture.mask = scalp_mask(guides);
+  }
+  const torch::Tensor allowed = o.guidance.active() || o.texture.active() ? allowed_classes(prompts) : torch::Tensor();
   if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, o, progress, {}, allowed);
 
   // Candidate c of row r is draw first[r] + c.

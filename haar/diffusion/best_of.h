@@ -28,8 +28,9 @@ std::size_t best_candidate(const CaptionAttributes& said, const std::vector<Hair
 
 // sample_latents for rows (cond row i, prompts[i], noise_ids[i]) with candidates_for(prompts[i]) draws each;
 // candidates are decoded on `guides` and measured on `head`. Returns the kept normalised latents
-// [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index. Attribute guidance in
-// `options` steers each row toward what its prompt states (on the guides' mask unless one is given).
+// [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index. Attribute and texture
+// guidance in `options` steer each row toward what its prompt states (with the model's decoder and the
+// guides' mask unless given).
 torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, const std::vector<std::string>& prompts,
                              const std::vector<std::uint64_t>& noise_ids, const GenerateOptions& options, int candidates, const Head& head,
                              const ScalpMap& guides, const SampleProgressFn& progress = {}, std::vector<int>* chosen = nullptr);

@@ -46,7 +46,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
   if (initial.defined() && initial.sizes() != torch::IntArrayRef{n, C, P, P})
     throw ShapeError("sample_latents: initial state " + c10::str(initial.sizes()) + " must be [" + std::to_string(n) + ", " +
                      std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "]");
-  if (o.guidance.active() && (!allowed.defined() || allowed.size(0) != n))
+  if ((o.guidance.active() || o.texture.active()) && (!allowed.defined() || allowed.size(0) != n))
     throw ShapeError("sample_latents: attribute guidance needs the allowed classes of all " + std::to_string(n) + " rows");
   const torch::Device device = cond.context.device();
   const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
@@ -69,6 +69,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
     DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
     if (o.guidance.active()) denoise = attribute_guided(std::move(denoise), o.guidance, allowed.slice(0, start, stop).to(device));
+    if (o.texture.active()) denoise = texture_guided(std::move(denoise), o.texture, texture_targets(allowed.slice(0, start, stop)));
     // Drawn even when `initial` replaces it, so the ancestral noise that follows is the same either way.
     const torch::Tensor seeded = draw() * sigmas.front();
     const torch::Tensor x = initial.defined() ? initial.slice(0, start, stop).to(device) : seeded;

@@ -10,6 +10,7 @@
 
 #include "haar/diffusion/attribute_guidance.h"
 #include "haar/diffusion/sampling.h"
+#include "haar/diffusion/texture_guidance.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/latent_map.h"
@@ -28,6 +29,7 @@ struct GenerateOptions {
   std::uint64_t seed = 0;
   int batch = 8;  // samples denoised together (each is two rows with CFG)
   AttributeGuidance guidance;  // classifier guidance on top of CFG (attribute_guidance.h); off by default
+  TextureGuidance texture;     // guidance on the decoded strands' curvature (texture_guidance.h); off by default
 };
 
 // Sample i of a run draws all its noise (initial and ancestral) from stream (seed, "sample", noise_id[i]):
@@ -36,7 +38,7 @@ struct GenerateOptions {
 using SampleProgressFn = std::function<void(std::int64_t done_evaluations, std::int64_t total_evaluations)>;
 // `initial` [N, C, P, P], when given, replaces the seeded start (it is the state at σ_max, e.g. from
 // invert_latents); ancestral noise still comes from the seeded streams. `allowed` [N, K] (allowed_classes)
-// is what options.guidance steers each row toward; it is required when the guidance is active.
+// is what options.guidance and options.texture steer each row toward; required when either is active.
 torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids,
                              const GenerateOptions& options, const SampleProgressFn& progress = {}, const torch::Tensor& initial = {},
                              const torch::Tensor& allowed = {});

@@ -257,7 +257,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["model"] = model.dir().string();
   j["dataset"] = dataset.path().string();
   j["sampling"] = {{"steps", o.sampling.steps}, {"cfg", o.sampling.cfg_scale}, {"sampler", to_string(o.sampling.sampler.sampler)}, {"seed", o.sampling.seed},
-                   {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.active() ? o.sampling.guidance.scale : 0.0}};
+                   {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.active() ? o.sampling.guidance.scale : 0.0},
+                   {"texture_guidance", o.sampling.texture.scale}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
   j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},
                        {"samples", per_prompt}};
@@ -268,7 +269,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
       << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
       << o.sampling.cfg_scale << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
-      << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "") << ".\n\n"
+      << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
+      << (o.sampling.texture.active() ? fmt::format(", texture guidance {}", o.sampling.texture.scale) : "") << ".\n\n"
       << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
       << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
       << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
