@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
-                                                {"classifier_scale", fmt::format("{}", g.guidance.active() ? g.guidance.scale : 0.0)},
+                                                {"classifier_scale", fmt::format("{}", g.guidance.scale)},
                                                 {"texture_guidance", fmt::format("{}", g.texture.scale)}});
       if (!sheet.empty()) {
         RenderOptions ro = preview_render_options(384);

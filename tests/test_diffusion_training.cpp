@@ -258,8 +258,8 @@ TEST_CASE("train_classifier → classifier-guided sampling at toy size", "[diffu
   CHECK(metrics.find("length_acc@8") != std::string::npos);
   CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.run / "model"), run, false, torch::kCPU), haar::ConfigError);  // run exists
   CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.dir / "no_model"), t.dir / "c2", false, torch::kCPU), haar::IoError);
-  CHECK_THROWS(haar::read_classifier_training_config(*std::make_unique<haar::ConfigReader>(
-      haar::ConfigReader::from_string("model: m\ndata: {dataset: d, sigma_min: 9, sigma_max: 1}\n", "bad.yaml"))));
+  haar::ConfigReader bad = haar::ConfigReader::from_string("model: m\ndata: {dataset: d, sigma_min: 9, sigma_max: 1}\n", "bad.yaml");
+  CHECK_THROWS_AS(haar::read_classifier_training_config(bad), haar::ConfigError);
 
   haar::DiffusionModel model(t.run / "model", torch::kCPU);
   const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);

@@ -47,7 +47,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
     throw ShapeError("sample_latents: initial state " + c10::str(initial.sizes()) + " must be [" + std::to_string(n) + ", " +
                      std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "]");
   if ((o.guidance.active() || o.texture.active()) && (!allowed.defined() || allowed.size(0) != n))
-    throw ShapeError("sample_latents: attribute guidance needs the allowed classes of all " + std::to_string(n) + " rows");
+    throw ShapeError("sample_latents: attribute or texture guidance needs the allowed classes of all " + std::to_string(n) + " rows");
   const torch::Device device = cond.context.device();
   const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
   const std::int64_t total = n * evaluations_per_sample(o.sampler.sampler, o.steps);

@@ -40,27 +40,32 @@ torch::Tensor texture_targets(const torch::Tensor& allowed) {
 DenoiseFn texture_guided(DenoiseFn denoise, const TextureGuidance& g, const torch::Tensor& targets) {
   if (!g.active()) return denoise;
   if (!g.vae || !g.mask.defined()) throw ShapeError("texture guidance: no decoder or guide mask given");
-  return [denoise = std::move(denoise), g, targets](const torch::Tensor& x, double sigma) {
+  if (!targets.gt(0).any().item<bool>()) return denoise;  // no row states a texture
+  // Built once, as normal tensors: the sampler runs under InferenceMode, and what the graph saves for
+  // backward must not be an inference tensor.
+  c10::InferenceMode normal(false);
+  const torch::Device device = g.vae->parameters().front().device();  // where the sampler's latents live
+  const torch::Tensor mask = g.mask.to(device).clone(), texels = mask.flatten().nonzero().squeeze(1);
+  LatentNormalizer latents = g.latents;
+  latents.mean = latents.mean.to(device).clone(), latents.forward = latents.forward.to(device).clone();
+  latents.inverse = latents.inverse.to(device).clone();
+  const torch::Tensor target = targets.to(device, torch::kFloat).clone();
+  const torch::Tensor log_target = target.clamp_min(1e-6).log().unsqueeze(1), on = target.gt(0).to(torch::kFloat);
+  return [denoise = std::move(denoise), g, mask, texels, latents, log_target, on](const torch::Tensor& x, double sigma) {
     torch::Tensor d = denoise(x, sigma);
-    if (targets.size(0) != x.size(0))
-      throw ShapeError("texture guidance: " + std::to_string(targets.size(0)) + " targets for a batch of " + std::to_string(x.size(0)));
-    if (sigma > g.sigma_max || !targets.gt(0).any().item<bool>()) return d;
-    c10::InferenceMode normal(false);
+    if (on.size(0) != x.size(0))
+      throw ShapeError("texture guidance: " + std::to_string(on.size(0)) + " targets for a batch of " + std::to_string(x.size(0)));
+    if (sigma > g.sigma_max) return d;
+    c10::InferenceMode normal_mode(false);
     torch::AutoGradMode grad(true);
-    // Everything the graph saves must be a normal tensor: the sampler runs under InferenceMode.
     const torch::Tensor z = d.detach().to(torch::kFloat).clone().requires_grad_(true);
-    const torch::Tensor mask = g.mask.to(z.device()).clone(), texels = mask.flatten().nonzero().squeeze(1);
-    LatentNormalizer latents = g.latents;
-    latents.mean = latents.mean.clone(), latents.forward = latents.forward.clone(), latents.inverse = latents.inverse.clone();
     const torch::Tensor raw = latents.denormalise(z, mask);
     const std::int64_t B = z.size(0), C = raw.size(1);
     const torch::Tensor lat = raw.flatten(2).index_select(2, texels).permute({0, 2, 1}).reshape({-1, C});
     const torch::Tensor pts = g.vae.ptr()->decode(lat);
     const torch::Tensor log_k = strand_curvature(pts).clamp_min(1.0).log().view({B, -1});
     const torch::Tensor log_len = pts.diff(1, 1).norm(2, -1).sum(1).clamp_min(1e-9).log();
-    const torch::Tensor t = targets.to(z.device(), torch::kFloat).clone();
-    const torch::Tensor on = t.gt(0).to(torch::kFloat);
-    const torch::Tensor err = ((log_k - t.clamp_min(1e-6).log().view({B, 1})).pow(2).mean(1) * on).sum();
+    const torch::Tensor err = ((log_k - log_target).pow(2).mean(1) * on).sum();
     torch::Tensor step = torch::autograd::grad({err}, {z}, {}, /*retain_graph=*/true)[0];
     // Each texel's latent decodes only its own strand, so the projection is per texel.
     const torch::Tensor h = torch::autograd::grad({log_len.sum()}, {z})[0];

@@ -257,7 +257,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["model"] = model.dir().string();
   j["dataset"] = dataset.path().string();
   j["sampling"] = {{"steps", o.sampling.steps}, {"cfg", o.sampling.cfg_scale}, {"sampler", to_string(o.sampling.sampler.sampler)}, {"seed", o.sampling.seed},
-                   {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.active() ? o.sampling.guidance.scale : 0.0},
+                   {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.scale},
                    {"texture_guidance", o.sampling.texture.scale}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
   j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},

@@ -4,7 +4,6 @@
 
 #include <cmath>
 
-#include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
@@ -72,8 +71,7 @@ torch::Tensor log_uniform_sigmas(const torch::Tensor& u, double sigma_min, doubl
 
 bool train_classifier(const ClassifierTrainingConfig& c0, const fs::path& run_dir, bool resume, torch::Device device) {
   ClassifierTrainingConfig c = c0;
-  if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
-    throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
+  refuse_existing_run(run_dir, resume);
   const DiffusionModel model(c.model, torch::kCPU);
   const DiffusionModelConfig& mc = model.config();
   c.classifier.in_channels = mc.unet.in_channels;
@@ -99,8 +97,7 @@ bool train_classifier(const ClassifierTrainingConfig& c0, const fs::path& run_di
   spdlog::info("classifier: {} labelled hairstyles for training, {} held out; guides {}×{} in {}'s latent space", train_maps.size(0),
                val_maps.defined() ? val_maps.size(0) : 0, P, P, c.model);
 
-  fs::create_directories(run_dir);
-  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << c.resolved_yaml << '\n'; }, false);
+  start_run_dir(run_dir, c.resolved_yaml);
   Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(AttributeClassifier(c.classifier).ptr()); }, c.train, run_dir, device);
   trainer.set_run_info(c.resolved_yaml);
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());

@@ -4,7 +4,6 @@
 
 #include <cmath>
 
-#include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
@@ -203,16 +202,14 @@ std::pair<torch::Tensor, torch::Tensor> jitter_maps(const torch::Tensor& maps, c
 
 bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir, bool resume, torch::Device device) {
   DiffusionTrainingConfig c = c0;
-  if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
-    throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
+  refuse_existing_run(run_dir, resume);
   const Dataset dataset(c.data.dataset);
   const int P = c.model.guide_resolution;
   const std::unique_ptr<LatentStore> store_ptr = open_latent_store(dataset, c.data.latents, P, c.model.unet.in_channels);
   const LatentStore& store = *store_ptr;
   const int T = store.T();
 
-  fs::create_directories(run_dir);
-  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << c.resolved_yaml << '\n'; }, false);
+  start_run_dir(run_dir, c.resolved_yaml);
   const SplitMaps train = load_split(dataset, store, Split::Train, c.data.max_train_hairstyles);
   const SplitMaps val = load_split(dataset, store, Split::Val, c.data.max_val_hairstyles);
   if (!train.maps.defined()) throw IoError(c.data.dataset + ": no captioned training hairstyles");

@@ -99,6 +99,16 @@ TrainConfig read_train_config(ConfigReader c) {
   return t;
 }
 
+void refuse_existing_run(const fs::path& run_dir, bool resume) {
+  if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
+    throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
+}
+
+void start_run_dir(const fs::path& run_dir, const std::string& resolved_yaml) {
+  fs::create_directories(run_dir);
+  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << resolved_yaml << '\n'; }, false);
+}
+
 Trainer::Trainer(const ModelFactory& make_model, const TrainConfig& config, const fs::path& run_dir,
                  torch::Device device)
     : config_(config), run_dir_(run_dir), device_(device) {

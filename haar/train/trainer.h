@@ -40,6 +40,12 @@ struct TrainConfig {
 // Reads (and finishes) a `train:` section.
 TrainConfig read_train_config(ConfigReader section);
 
+// A new run refuses a directory that already holds checkpoints (ConfigError naming --resume).
+void refuse_existing_run(const std::filesystem::path& run_dir, bool resume);
+// Creates the run directory with the resolved config as config.yaml; call it once the inputs are
+// checked, so a bad path leaves no run directory behind.
+void start_run_dir(const std::filesystem::path& run_dir, const std::string& resolved_yaml);
+
 // Loss terms of one micro-batch: "loss" (required, with a graph) plus any others to log.
 using LossTerms = std::map<std::string, torch::Tensor>;
 

@@ -148,8 +148,7 @@ VaeTrainingConfig read_vae_training_config(ConfigReader& root) {
 }
 
 bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume, torch::Device device, int threads) {
-  if (!resume && fs::exists(run_dir / "checkpoints") && !fs::is_empty(run_dir / "checkpoints"))
-    throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
+  refuse_existing_run(run_dir, resume);
 
   const Head head = load_configured_head(c.head);
   const ScalpMap scalp = load_or_build_scalp_map(head.scalp, c.head.scalp_resolution, head_fingerprint(head),
@@ -159,9 +158,7 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
   if (dataset.points() != c.model.points)
     throw ConfigError(c.data.dataset + " has " + std::to_string(dataset.points()) + " points per strand but model.points is " +
                       std::to_string(c.model.points));
-  // Inputs are checked before anything is written, so a bad path leaves no run directory behind.
-  fs::create_directories(run_dir);
-  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << c.resolved_yaml << '\n'; }, false);
+  start_run_dir(run_dir, c.resolved_yaml);
   StrandPoolOptions po;
   po.per_hairstyle = c.data.per_hairstyle;
   po.threads = threads;
