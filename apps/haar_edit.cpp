@@ -161,6 +161,7 @@ int main(int argc, char** argv) {
     const RenderOptions ro = preview_render_options(384);
     cells.push_back(render_hair(decode_latent_map(*model.vae(), guides, in, device), &head.mesh, ro));
     labels.push_back("input");
+    double path = 0, largest_step = 0;  // how evenly the walk spreads its change over the α steps
     for (std::size_t i = 0; i < r.latents.size(); ++i) {
       UpsampleOptions uo;
       uo.seed = common.seed;
@@ -169,22 +170,29 @@ int main(int argc, char** argv) {
       std::snprintf(name, sizeof name, "alpha_%.2f", o.alphas[i]);
       write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts, {{"prompt", prompt}, {"alpha", std::to_string(o.alphas[i])}});
       const HairAttributes a = measure_attributes(h.guides, head, landmarks);
+      const double step = i ? masked_rms(r.latents[i], r.latents[i - 1]) : 0.0;
+      path += step;
+      largest_step = std::max(largest_step, step);
       report["states"].push_back({{"alpha", o.alphas[i]},
                                   {"latent_rms_to_input", masked_rms(r.latents[i], x_in)},
-                                  {"latent_rms_to_previous", i ? masked_rms(r.latents[i], r.latents[i - 1]) : 0.0},
+                                  {"latent_rms_to_previous", step},
                                   {"length", to_string(a.length)},
                                   {"texture", to_string(a.texture)},
                                   {"bangs", to_string(a.bangs)}});
       cells.push_back(render_hair(h.guides, &head.mesh, ro));
       labels.push_back("alpha " + std::string(name + 6));
     }
+    // largest_share: 1 / (states − 1) for evenly spaced states, 1 when the whole change is one jump.
+    report["walk"] = {{"path", path}, {"largest_step", largest_step}, {"largest_share", path > 0 ? largest_step / path : 0.0}};
     SheetOptions so;
     so.columns = static_cast<int>(cells.size());
     write_png(fs::path(out) / "strip.png", contact_sheet(cells, labels, so));
     write_file_atomic(
         fs::path(out) / "edit.json", [&](std::ostream& s) { s << report.dump(2) << '\n'; }, false);
-    spdlog::info("inversion loss {:.4f} → {:.4f}, embedding moved {:.1f} %; states in {} (strip.png, edit.json)", r.inversion_loss_start,
-                 r.inversion_loss_end, 100 * r.embedding_shift, out);
+    spdlog::info(
+        "inversion loss {:.4f} → {:.4f}, embedding moved {:.1f} %; walk {:.3f} in latent RMS, its largest step {:.0f} % of it; states in {} "
+        "(strip.png, edit.json)",
+        r.inversion_loss_start, r.inversion_loss_end, 100 * r.embedding_shift, path, path > 0 ? 100 * largest_step / path : 0.0, out);
     return 0;
   });
 }

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <complex>
 #include <set>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "haar/data/synth_comb.h"
 #include "haar/data/synth_config.h"
 #include "haar/data/synth_curl.h"
+#include "haar/data/synth_frame.h"
 #include "haar/data/synth_frizz.h"
 #include "haar/data/synth_grow.h"
 #include "haar/data/synth_interpolate.h"
@@ -114,6 +116,44 @@ TEST_CASE("curl adds the radius about the strand's axis and leaves the root", "[
     amin = std::min(amin, a + b), amax = std::max(amax, a + b);
   }
   CHECK(amax - amin == Approx(0.02f).margin(5e-4));
+}
+
+TEST_CASE("curl_phase root starts every strand's curl in the same direction of its frame, clump does not", "[synth]") {
+  // The curl's own displacement, measured against the same hairstyle grown without curl (no frizz or
+  // flyaways, so nothing else differs), in the uncurled strand's transported frame, a quarter turn in.
+  auto spread = [](SynthConfig::CurlPhase phase) {
+    SynthConfig c = small_config(600);
+    c.frizz = c.flyaway_fraction = 0.f;
+    c.shrinkwrap_clearance = 0.f;
+    c.curl_phase = phase;
+    const Synthesizer syn(head(), c);
+    HairAttributes a;
+    a.length = LengthClass::Shoulder;
+    a.texture = Texture::Curly;
+    a.curl_radius = 0.01f;
+    const Strands curled = syn.grow(a, 3, 1);
+    a.curl_radius = 0.f;
+    const Strands plain = syn.grow(a, 3, 1);
+    REQUIRE(curled.num_strands() == plain.num_strands());
+    std::vector<StrandFrame> frames;
+    std::complex<double> sum = 0;
+    for (std::size_t i = 0; i < plain.num_strands(); ++i) {
+      const auto p = plain.strand(i), q = curled.strand(i);
+      strand_frames(p.data(), static_cast<int>(p.rows()), frames);
+      const int k = 4;
+      const Eigen::Vector3f d = q.row(k).transpose() - p.row(k).transpose();
+      sum += std::polar(1.0, std::atan2(static_cast<double>(d.dot(frames[k].b)), static_cast<double>(d.dot(frames[k].n))));
+    }
+    return std::abs(sum) / static_cast<double>(plain.num_strands());  // mean resultant length: 1 = all aligned
+  };
+  const double root = spread(SynthConfig::CurlPhase::Root), clump = spread(SynthConfig::CurlPhase::Clump);
+  INFO("root " << root << ", clump " << clump);
+  CHECK(root > 0.8);
+  CHECK(clump < 0.3);
+  // Datasets written before the key regrow as they were.
+  CHECK(read_synth_config(ConfigReader::empty()).curl_phase == SynthConfig::CurlPhase::Clump);
+  CHECK(read_synth_config(ConfigReader::from_string("curl_phase: root\n")).curl_phase == SynthConfig::CurlPhase::Root);
+  CHECK_THROWS_AS(read_synth_config(ConfigReader::from_string("curl_phase: random\n")), ConfigError);
 }
 
 TEST_CASE("clump pulls toward the centre by its weight, not at the root, less at a spread tip", "[synth]") {

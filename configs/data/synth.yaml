@@ -30,6 +30,8 @@ synth:
   clump_size: 40            # mean strands per clump
   clump_factor: 0.35        # pull toward the clump centre at the tip (0..1), straight and wavy hair
   curly_clump_factor: 0.7   # the same for curly and kinky hair, whose clumps curl in phase (ringlets)
+  curl_phase: clump         # clump: a random phase per clump; root: every curl starts in the same direction of its
+                            # root frame and a clump shares its pitch (tried: no texture gain, docs/eval/report.md)
   tip_spread: 0.3           # share of the clump pull released again at the very tip
   frizz: 0.0015             # smooth per-strand noise at the tip (m), x1.5 wavy, x2 curly, x2.5 kinky
   kinky_frizz: 0.0025       # zig-zag amplitude added to kinky coils (m)

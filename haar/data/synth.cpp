@@ -249,11 +249,14 @@ struct Synthesizer::Impl {
       if (t > 0 && a.curl_radius > 0.f && a.length != LengthClass::Buzz) {
         const auto& range = cfg.curl[t - 1];
         CurlParams c;
-        c.radius = a.curl_radius * uniform(rf, 0.85f, 1.15f);
-        c.pitch = std::max(curl_pitch(range, c.radius) * uniform(rf, 0.9f, 1.1f), 6.f * seg);  // ≥ 6 points a turn
-        c.roundness = a.texture == Texture::Wavy ? 0.25f : 1.f;
         const std::uint64_t id = static_cast<std::uint64_t>(clump[s] < 0 ? s : static_cast<std::size_t>(clump[s]));
-        c.phase = 6.2831853f * static_cast<float>(mix64(hs + id) >> 40) / 16777216.f + uniform(rf, -0.3f, 0.3f);
+        const float clump_u = static_cast<float>(mix64(hs + id) >> 40) / 16777216.f;  // one draw in [0, 1) per clump
+        const bool from_root = cfg.curl_phase == SynthConfig::CurlPhase::Root;
+        c.radius = a.curl_radius * uniform(rf, 0.85f, 1.15f);
+        const float pitch_jitter = from_root ? 0.9f + 0.2f * clump_u : uniform(rf, 0.9f, 1.1f);
+        c.pitch = std::max(curl_pitch(range, c.radius) * pitch_jitter, 6.f * seg);  // ≥ 6 points a turn
+        c.roundness = a.texture == Texture::Wavy ? 0.25f : 1.f;
+        c.phase = (from_root ? 0.f : 6.2831853f * clump_u) + uniform(rf, -0.3f, 0.3f);
         c.ramp = a.afro ? 0.006f : 0.02f;
         if (a.texture == Texture::Kinky) {
           c.zigzag = cfg.kinky_frizz;

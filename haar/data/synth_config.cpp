@@ -72,6 +72,9 @@ SynthConfig read_synth_config(ConfigReader c) {
   s.clump_size = c.get_in_range("clump_size", s.clump_size, 1.f, 10000.f);
   s.clump_factor = c.get_in_range("clump_factor", s.clump_factor, 0.f, 1.f);
   s.curly_clump_factor = c.get_in_range("curly_clump_factor", s.curly_clump_factor, 0.f, 1.f);
+  s.curl_phase = c.get_choice("curl_phase", s.curl_phase == SynthConfig::CurlPhase::Root ? "root" : "clump", {"clump", "root"}) == "root"
+                     ? SynthConfig::CurlPhase::Root
+                     : SynthConfig::CurlPhase::Clump;
   s.tip_spread = c.get_in_range("tip_spread", s.tip_spread, 0.f, 1.f);
   s.frizz = c.get_in_range("frizz", s.frizz, 0.f, 0.05f);
   s.kinky_frizz = c.get_in_range("kinky_frizz", s.kinky_frizz, 0.f, 0.05f);

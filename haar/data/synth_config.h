@@ -50,6 +50,13 @@ struct SynthConfig {
   float clump_size = 40.f;           // mean strands per clump
   float clump_factor = 0.35f;        // pull toward the clump centre at the tip (0..1), straight hair
   float curly_clump_factor = 0.7f;   // the same for curly and kinky hair (ringlets)
+  // Where a curl starts its turn. Clump: a random phase per clump, so neighbouring locks curl
+  // independently and a texel's curl phase is a fresh draw in every hairstyle (texture then only
+  // shows in the latents' second moments). Root: every strand starts in the same direction of its
+  // root frame and a clump shares one pitch, so locks curl together and the texture word moves the
+  // latents' mean. Clump is what datasets written before the key existed were grown with.
+  enum class CurlPhase { Clump, Root };
+  CurlPhase curl_phase = CurlPhase::Clump;
   float tip_spread = 0.3f;           // share of the pull released again at the very tip
   float frizz = 0.0015f;             // amplitude of the smooth per-strand noise at the tip (m)
   float kinky_frizz = 0.0025f;       // extra zig-zag amplitude of kinky hair (m)
