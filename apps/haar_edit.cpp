@@ -183,7 +183,8 @@ int main(int argc, char** argv) {
       labels.push_back("alpha " + std::string(name + 6));
     }
     // largest_share: 1 / (states − 1) for evenly spaced states, 1 when the whole change is one jump.
-    report["walk"] = {{"path", path}, {"largest_step", largest_step}, {"largest_share", path > 0 ? largest_step / path : 0.0}};
+    const double largest_share = path > 0 ? largest_step / path : 0.0;
+    report["walk"] = {{"path", path}, {"largest_step", largest_step}, {"largest_share", largest_share}};
     SheetOptions so;
     so.columns = static_cast<int>(cells.size());
     write_png(fs::path(out) / "strip.png", contact_sheet(cells, labels, so));
@@ -192,7 +193,7 @@ int main(int argc, char** argv) {
     spdlog::info(
         "inversion loss {:.4f} → {:.4f}, embedding moved {:.1f} %; walk {:.3f} in latent RMS, its largest step {:.0f} % of it; states in {} "
         "(strip.png, edit.json)",
-        r.inversion_loss_start, r.inversion_loss_end, 100 * r.embedding_shift, path, path > 0 ? 100 * largest_step / path : 0.0, out);
+        r.inversion_loss_start, r.inversion_loss_end, 100 * r.embedding_shift, path, 100 * largest_share, out);
     return 0;
   });
 }

@@ -15,6 +15,10 @@ constexpr std::uint64_t mix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// The top 24 bits of a hash as a float in [0, 1): a stateless draw where a generator stream would
+// couple unrelated items (per clump, per zig-zag cycle, per strand look).
+constexpr float unit_float(std::uint64_t h) { return static_cast<float>(h >> 40) * (1.f / 16777216.f); }
+
 // FNV-1a over the purpose string, so purposes ("jitter", "synth/curl") name independent streams.
 constexpr std::uint64_t hash_purpose(std::string_view s) {
   std::uint64_t h = 0xCBF29CE484222325ull;

@@ -69,7 +69,7 @@ Cut bangs_cut(Bangs b, float sweep, const HeadLandmarks& l, Rng& rng) {
 // pieces alternate between short and long, so no draw can come out nearly even.
 float choppy_piece(float x, std::uint64_t hairstyle_seed) {
   const auto piece = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x / 0.012f)) + 1000);
-  const float u = static_cast<float>(mix64(hairstyle_seed ^ (piece * 0x9E3779B97F4A7C15ull)) >> 40) / 16777216.f;
+  const float u = unit_float(mix64(hairstyle_seed ^ (piece * 0x9E3779B97F4A7C15ull)));
   return 0.025f * ((piece % 2 ? 0.6f : 0.f) + 0.4f * u);
 }
 
@@ -243,6 +243,7 @@ struct Synthesizer::Impl {
     // Curl (in phase within a clump), frizz and flyaways.
     Rng rf(derive_seed(hs, "synth/curl"));
     const std::size_t t = static_cast<std::size_t>(a.texture);
+    const bool from_root = cfg.curl_phase == SynthConfig::CurlPhase::Root;
     for (std::size_t s = 0; s < roots.size(); ++s) {
       float* p = xyz.data() + s * static_cast<std::size_t>(P) * 3;
       const float seg = lengths[s] / static_cast<float>(P - 1);
@@ -250,8 +251,7 @@ struct Synthesizer::Impl {
         const auto& range = cfg.curl[t - 1];
         CurlParams c;
         const std::uint64_t id = static_cast<std::uint64_t>(clump[s] < 0 ? s : static_cast<std::size_t>(clump[s]));
-        const float clump_u = static_cast<float>(mix64(hs + id) >> 40) / 16777216.f;  // one draw in [0, 1) per clump
-        const bool from_root = cfg.curl_phase == SynthConfig::CurlPhase::Root;
+        const float clump_u = unit_float(mix64(hs + id));  // one draw per clump
         c.radius = a.curl_radius * uniform(rf, 0.85f, 1.15f);
         const float pitch_jitter = from_root ? 0.9f + 0.2f * clump_u : uniform(rf, 0.9f, 1.1f);
         c.pitch = std::max(curl_pitch(range, c.radius) * pitch_jitter, 6.f * seg);  // ≥ 6 points a turn

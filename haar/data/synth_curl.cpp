@@ -19,7 +19,7 @@ float zigzag(float s, const CurlParams& p) {
   const float x = s / p.zigzag_period;
   const float cycle = std::floor(x);
   const float frac = x - cycle;
-  const float amp = 0.5f + 0.5f * static_cast<float>(mix64(p.noise_seed + static_cast<std::uint64_t>(cycle + 1e6f)) >> 40) / 16777216.f;
+  const float amp = 0.5f + 0.5f * unit_float(mix64(p.noise_seed + static_cast<std::uint64_t>(cycle + 1e6f)));
   return amp * (frac < 0.5f ? 4.f * frac - 1.f : 3.f - 4.f * frac);
 }
 

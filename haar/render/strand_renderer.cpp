@@ -86,7 +86,7 @@ StrandLook strand_look(std::uint64_t seed, std::size_t index, const Eigen::Vecto
   std::uint64_t h = derive_seed(seed, "render/strand", index);
   const auto unit = [&h] {
     h = mix64(h);
-    return static_cast<float>(h >> 40) * (1.f / 16777216.f);
+    return unit_float(h);
   };
   StrandLook s;
   const float value = 0.75f + 0.5f * unit();
