@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
     const RenderOptions ro = preview_render_options(384);
     cells.push_back(render_hair(decode_latent_map(*model.vae(), guides, in, device), &head.mesh, ro));
     labels.push_back("input");
-    double path = 0, largest_step = 0;  // how evenly the walk spreads its change over the α steps
+    std::vector<double> steps;  // latent RMS between consecutive α states
     for (std::size_t i = 0; i < r.latents.size(); ++i) {
       UpsampleOptions uo;
       uo.seed = common.seed;
@@ -171,8 +171,7 @@ int main(int argc, char** argv) {
       write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts, {{"prompt", prompt}, {"alpha", std::to_string(o.alphas[i])}});
       const HairAttributes a = measure_attributes(h.guides, head, landmarks);
       const double step = i ? masked_rms(r.latents[i], r.latents[i - 1]) : 0.0;
-      path += step;
-      largest_step = std::max(largest_step, step);
+      if (i) steps.push_back(step);
       report["states"].push_back({{"alpha", o.alphas[i]},
                                   {"latent_rms_to_input", masked_rms(r.latents[i], x_in)},
                                   {"latent_rms_to_previous", step},
@@ -182,9 +181,14 @@ int main(int argc, char** argv) {
       cells.push_back(render_hair(h.guides, &head.mesh, ro));
       labels.push_back("alpha " + std::string(name + 6));
     }
-    // largest_share: 1 / (states − 1) for evenly spaced states, 1 when the whole change is one jump.
-    const double largest_share = path > 0 ? largest_step / path : 0.0;
-    report["walk"] = {{"path", path}, {"largest_step", largest_step}, {"largest_share", largest_share}};
+    const auto summary = [](const WalkEvenness& w) {
+      return nlohmann::json{{"path", w.path}, {"largest_step", w.largest_step}, {"largest_share", w.largest_share}};
+    };
+    const WalkEvenness walk = walk_evenness(steps);
+    report["walk"] = summary(walk);
+    // The sequence the strip shows starts at the input: from fresh noise, α = 0 may be far from it.
+    steps.insert(steps.begin(), masked_rms(r.latents.front(), x_in));
+    report["sequence"] = summary(walk_evenness(steps));
     SheetOptions so;
     so.columns = static_cast<int>(cells.size());
     write_png(fs::path(out) / "strip.png", contact_sheet(cells, labels, so));
@@ -193,7 +197,7 @@ int main(int argc, char** argv) {
     spdlog::info(
         "inversion loss {:.4f} → {:.4f}, embedding moved {:.1f} %; walk {:.3f} in latent RMS, its largest step {:.0f} % of it; states in {} "
         "(strip.png, edit.json)",
-        r.inversion_loss_start, r.inversion_loss_end, 100 * r.embedding_shift, path, 100 * largest_share, out);
+        r.inversion_loss_start, r.inversion_loss_end, 100 * r.embedding_shift, walk.path, 100 * walk.largest_share, out);
     return 0;
   });
 }

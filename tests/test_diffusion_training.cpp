@@ -335,6 +335,18 @@ TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion]
   CHECK_THROWS_WITH(haar::read_diffusion_training_config(width), Catch::Contains("context_dim"));
 }
 
+TEST_CASE("walk_evenness: the path, its largest step and that step's share", "[diffusion][edit]") {
+  const haar::WalkEvenness even = haar::walk_evenness({0.1, 0.1, 0.1, 0.1});
+  CHECK(even.path == Approx(0.4));
+  CHECK(even.largest_step == Approx(0.1));
+  CHECK(even.largest_share == Approx(0.25));
+  const haar::WalkEvenness jump = haar::walk_evenness({0.0, 0.3, 0.1, 0.0});
+  CHECK(jump.largest_step == Approx(0.3));
+  CHECK(jump.largest_share == Approx(0.75));
+  CHECK(haar::walk_evenness({0.0, 0.0}).largest_share == 0.0);
+  CHECK(haar::walk_evenness({}).path == 0.0);
+}
+
 TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model untouched", "[diffusion][edit]") {
   TinyRun t("diffusion_edit");
   REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));

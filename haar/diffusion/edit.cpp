@@ -1,5 +1,6 @@
 #include "haar/diffusion/edit.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "haar/core/config.h"
@@ -38,6 +39,13 @@ std::pair<double, double> ends(const std::vector<double>& v) {
 }
 
 }  // namespace
+
+WalkEvenness walk_evenness(const std::vector<double>& steps) {
+  WalkEvenness w;
+  for (double s : steps) w.path += s, w.largest_step = std::max(w.largest_step, s);
+  w.largest_share = w.path > 0 ? w.largest_step / w.path : 0.0;
+  return w;
+}
 
 void check_edit_options(const EditOptions& o) {
   if (!o.start_from_inversion) return;

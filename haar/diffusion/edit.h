@@ -58,6 +58,14 @@ struct EditResult {
 // Called as (stage 1 or 2, step, steps).
 using EditProgressFn = std::function<void(int stage, int step, int steps)>;
 
+// How evenly a sequence of states spreads its change, from the sizes of its steps (e.g. latent RMS between
+// consecutive states): their sum, the largest, and its share of the sum, which is 1 / steps for an even
+// walk and 1 for a single jump (0 when nothing changes).
+struct WalkEvenness {
+  double path = 0, largest_step = 0, largest_share = 0;
+};
+WalkEvenness walk_evenness(const std::vector<double>& steps);
+
 // `input` holds the hairstyle's guide latents (raw VAE latents [C, P, P] and mask [P, P]).
 EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std::string& prompt, const EditOptions& options,
                         const EditProgressFn& progress = {});
