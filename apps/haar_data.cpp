@@ -25,9 +25,11 @@
 #include "haar/data/latent_store.h"
 #include "haar/data/synth.h"
 #include "haar/data/synth_config.h"
+#include "haar/eval/attributes.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/head_builder.h"
 #include "haar/geometry/head_config.h"
+#include "haar/geometry/landmarks.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/io/hair_io.h"
@@ -57,7 +59,7 @@ HeadConfig head_from(const std::string& head_obj) {
   return hc;
 }
 
-void print_info(const std::string& path, const Strands& s, const HeadSdf* sdf) {
+void print_info(const std::string& path, const Strands& s, const Head& head, const HeadSdf* sdf) {
   std::size_t mn = s.empty() ? 0 : s.strand_size(0), mx = 0;
   double len = 0;
   for (std::size_t i = 0; i < s.num_strands(); ++i) {
@@ -75,6 +77,13 @@ void print_info(const std::string& path, const Strands& s, const HeadSdf* sdf) {
                 pts.col(1).maxCoeff(), pts.col(2).maxCoeff());
   }
   if (sdf) std::printf("  inside head        %.3f %% of points\n", 100.0 * penetration_fraction(s, *sdf));
+  if (s.empty()) return;
+  // What haar_eval scores prompts with (haar/eval/attributes.h), with the numbers behind each call.
+  const AttributeMeasurement m = measure_hair(s, head, head_landmarks(head));
+  std::printf("  measured           length %s, texture %s, bangs %s\n", to_string(m.attributes.length).c_str(),
+              to_string(m.attributes.texture).c_str(), to_string(m.attributes.bangs).c_str());
+  std::printf("  texture numbers    curvature %.1f /m, curl radius %.1f mm, periodic %.0f %% of strands\n", m.curvature, 1e3 * m.curl_radius,
+              100 * m.periodic_fraction);
 }
 
 // Colours texels by (u, v) on the scalp and by face id parity so the raster and its seams are visible.
@@ -231,7 +240,7 @@ int main(int argc, char** argv) {
   convert->add_flag("--ply-point-cloud", wo.ply_point_cloud, "PLY: vertices only, strand-major (HAAR layout)");
   convert->add_option("--usda-width", wo.usda_width, "USD curve width (m)")->capture_default_str();
 
-  auto* info = app.add_subcommand("info", "Print strand counts, lengths, bounds and head penetration");
+  auto* info = app.add_subcommand("info", "Print strand counts, lengths, bounds, head penetration and the measured length, texture and bangs");
   info->add_option("files", inputs, "Hair files")->required();
   info->add_option("--head", head_obj, "Head OBJ for the penetration figure (default: the shipped head)");
   info->add_option("--ply-points-per-strand", ro.ply_points_per_strand, "Points per strand of a PLY point cloud");
@@ -347,7 +356,7 @@ int main(int argc, char** argv) {
     } else if (*info) {
       const Head h = load_configured_head(head_from(head_obj));
       const HeadSdf sdf = load_or_build_head_sdf(h.mesh);
-      for (const auto& f : inputs) print_info(f, read_reported(f, ro), &sdf);
+      for (const auto& f : inputs) print_info(f, read_reported(f, ro), h, &sdf);
     } else if (*head) {
       const Head h = build_default_head(hb);
       save_head_obj(head_out, h);
@@ -368,6 +377,13 @@ int main(int argc, char** argv) {
       if (!s_parting.empty()) a.parting = parting_from_string(s_parting);
       if (!s_volume.empty()) a.volume = volume_from_string(s_volume);
       if (s_afro) a.afro = true;
+      const HairAttributes asked = a;
+      a = synth.complete_attributes(a, common.seed, s_index);
+      if (a.length != asked.length || a.texture != asked.texture || a.volume != asked.volume || a.bangs != asked.bangs || a.parting != asked.parting)
+        spdlog::warn(
+            "grown as {} {} hair, volume {}, bangs {}, parting {}: the synthesiser cannot grow {} {} hair with volume {}, bangs {}, parting {}",
+            to_string(a.length), to_string(a.texture), to_string(a.volume), to_string(a.bangs), to_string(a.parting), to_string(asked.length),
+            to_string(asked.texture), to_string(asked.volume), to_string(asked.bangs), to_string(asked.parting));
       const auto t0 = std::chrono::steady_clock::now();
       const Strands s = synth.grow(a, common.seed, s_index);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -280,6 +280,25 @@ struct Synthesizer::Impl {
   }
 };
 
+namespace {
+
+// Combinations the synthesiser cannot grow as labelled, settled the same way for drawn and given attributes.
+void apply_attribute_rules(HairAttributes& a) {
+  if (a.length == LengthClass::Buzz) {
+    // A buzz cut is ~1 cm of hair: too short to show curl, a fringe or a parting.
+    a.texture = Texture::Straight;
+    a.bangs = Bangs::None;
+    a.parting = Parting::None;
+    a.volume = Volume::Flat;
+  }
+  if (a.texture == Texture::Kinky && a.volume == Volume::Flat) a.volume = Volume::Normal;  // coils do not lie flat
+  // Kinky coils (1.2-2 cm a turn) need six of a strand's points per turn: past the shoulders 100 points
+  // would stretch them into loose spirals. Coils shrink up rather than hang anyway.
+  if (a.texture == Texture::Kinky && a.length > LengthClass::Shoulder) a.length = LengthClass::Shoulder;
+}
+
+}  // namespace
+
 Synthesizer::Synthesizer(const Head& head, const SynthConfig& config) {
   if (!head.scalp.has_uv()) throw ShapeError("synth: the head's scalp has no UVs (" + head.source + ")");
   impl_ = std::make_unique<Impl>(head, config);
@@ -305,20 +324,25 @@ HairAttributes Synthesizer::draw_attributes(std::uint64_t seed, std::uint64_t in
     a.bangs = draw(c.bangs_weights, all_bangs(), rng);
     a.parting = draw(c.parting_weights, all_partings(), rng);
     a.volume = draw(c.volume_weights, all_volumes(), rng);
-    if (a.length == LengthClass::Buzz) {
-      // A buzz cut is ~1 cm of hair: too short to show curl, a fringe or a parting.
-      a.texture = Texture::Straight;
-      a.bangs = Bangs::None;
-      a.parting = Parting::None;
-      a.volume = Volume::Flat;
-    }
-    if (a.texture == Texture::Kinky && a.volume == Volume::Flat) a.volume = Volume::Normal;  // coils do not lie flat
-    // Kinky coils (1.2-2 cm a turn) need six of a strand's points per turn: past the shoulders 100 points
-    // would stretch them into loose spirals. Coils shrink up rather than hang anyway.
-    if (a.texture == Texture::Kinky && a.length > LengthClass::Shoulder) a.length = LengthClass::Shoulder;
+    apply_attribute_rules(a);
   }
   if (a.texture != Texture::Straight) {
     const auto& r = c.curl[static_cast<std::size_t>(a.texture) - 1];
+    a.curl_radius = uniform(rng, r.radius_min, r.radius_max);
+  }
+  return a;
+}
+
+HairAttributes Synthesizer::complete_attributes(HairAttributes a, std::uint64_t seed, std::uint64_t index) const {
+  apply_attribute_rules(a);
+  if (a.texture == Texture::Straight) {
+    a.curl_radius = 0.f;
+    return a;
+  }
+  const auto& r = impl_->cfg.curl[static_cast<std::size_t>(a.texture) - 1];
+  if (!(a.curl_radius >= r.radius_min && a.curl_radius <= r.radius_max)) {
+    // Its own stream: the draws of draw_attributes stay as they were.
+    Rng rng = make_rng(seed, "synth/attributes/curl", index);
     a.curl_radius = uniform(rng, r.radius_min, r.radius_max);
   }
   return a;

@@ -29,6 +29,12 @@ class Synthesizer {
   // Draws the attributes of hairstyle `index` (every sensible combination has non-zero probability).
   HairAttributes draw_attributes(std::uint64_t seed, std::uint64_t index) const;
 
+  // `attributes` made consistent after some were set by hand (haar_data sample's flags): the rules that
+  // draw_attributes applies (a buzz cut is straight, with no fringe or parting; kinky coils neither lie
+  // flat nor hang past the shoulders), and a curl size for the texture, drawn when the one given does not
+  // fit it. Without that, a straight draw given --texture curly keeps its curl size of 0 and grows straight.
+  HairAttributes complete_attributes(HairAttributes attributes, std::uint64_t seed, std::uint64_t index) const;
+
   // Grows hairstyle `index` with the given attributes: strands root first, config.points points each,
   // rooted on the scalp. Thread-safe (const, no shared mutable state).
   Strands grow(const HairAttributes& attributes, std::uint64_t seed, std::uint64_t index) const;
