@@ -80,8 +80,8 @@ void print_info(const std::string& path, const Strands& s, const Head& head, con
   if (s.empty()) return;
   // What haar_eval scores prompts with (haar/eval/attributes.h), with the numbers behind each call.
   const AttributeMeasurement m = measure_hair(s, head, head_landmarks(head));
-  std::printf("  measured           length %s, texture %s, bangs %s\n", to_string(m.attributes.length).c_str(),
-              to_string(m.attributes.texture).c_str(), to_string(m.attributes.bangs).c_str());
+  std::printf("  measured           length %s, texture %s, bangs %s%s\n", to_string(m.attributes.length).c_str(),
+              to_string(m.attributes.texture).c_str(), to_string(m.attributes.bangs).c_str(), m.attributes.afro ? ", afro" : "");
   std::printf("  texture numbers    curvature %.1f /m, curl radius %.1f mm, periodic %.0f %% of strands\n", m.curvature, 1e3 * m.curl_radius,
               100 * m.periodic_fraction);
 }

@@ -80,4 +80,16 @@ TEST_CASE("complete_attributes gives hand-set attributes a curl size and the syn
   CHECK(kinky.volume == haar::Volume::Normal);
   const auto& coil = config.curl[static_cast<std::size_t>(Texture::Kinky) - 1];
   CHECK((kinky.curl_radius >= coil.radius_min && kinky.curl_radius <= coil.radius_max));  // curly's size did not fit
+  // An afro flag on a straight, long, fringed draw: coils, voluminous, neck size, no fringe or parting.
+  haar::HairAttributes afro = synth.draw_attributes(3, i);
+  afro.length = LengthClass::MidBack;
+  afro.bangs = haar::Bangs::Curtain;
+  afro.parting = haar::Parting::Left;
+  afro.afro = true;
+  afro = synth.complete_attributes(afro, 3, i);
+  CHECK(afro.texture == Texture::Kinky);
+  CHECK(afro.curl_radius > 0.f);
+  CHECK(afro.volume == haar::Volume::Voluminous);
+  CHECK(afro.length == LengthClass::Neck);
+  CHECK((afro.bangs == haar::Bangs::None && afro.parting == haar::Parting::None));
 }

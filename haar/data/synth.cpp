@@ -284,6 +284,14 @@ namespace {
 
 // Combinations the synthesiser cannot grow as labelled, settled the same way for drawn and given attributes.
 void apply_attribute_rules(HairAttributes& a) {
+  if (a.afro) {
+    // An afro is a rounded mass of coils or curls (ear to neck size), with no fringe or parting.
+    if (a.texture != Texture::Curly) a.texture = Texture::Kinky;
+    a.volume = Volume::Voluminous;
+    a.bangs = Bangs::None;
+    a.parting = Parting::None;
+    a.length = std::clamp(a.length, LengthClass::Ear, LengthClass::Neck);
+  }
   if (a.length == LengthClass::Buzz) {
     // A buzz cut is ~1 cm of hair: too short to show curl, a fringe or a parting.
     a.texture = Texture::Straight;

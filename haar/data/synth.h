@@ -30,8 +30,9 @@ class Synthesizer {
   HairAttributes draw_attributes(std::uint64_t seed, std::uint64_t index) const;
 
   // `attributes` made consistent after some were set by hand (haar_data sample's flags): the rules that
-  // draw_attributes applies (a buzz cut is straight, with no fringe or parting; kinky coils neither lie
-  // flat nor hang past the shoulders), and a curl size for the texture, drawn when the one given does not
+  // draw_attributes applies (an afro is kinky or curly, voluminous, ear to neck size, with no fringe or
+  // parting; a buzz cut is straight, with no fringe or parting; kinky coils neither lie flat nor hang past
+  // the shoulders), and a curl size for the texture, drawn when the one given does not
   // fit it. Without that, a straight draw given --texture curly keeps its curl size of 0 and grows straight.
   HairAttributes complete_attributes(HairAttributes attributes, std::uint64_t seed, std::uint64_t index) const;
 
