@@ -59,7 +59,7 @@ HeadConfig head_from(const std::string& head_obj) {
   return hc;
 }
 
-void print_info(const std::string& path, const Strands& s, const Head& head, const HeadSdf* sdf) {
+void print_info(const std::string& path, const Strands& s, const Head& head, const HeadLandmarks& landmarks, const HeadSdf* sdf) {
   std::size_t mn = s.empty() ? 0 : s.strand_size(0), mx = 0;
   double len = 0;
   for (std::size_t i = 0; i < s.num_strands(); ++i) {
@@ -79,7 +79,7 @@ void print_info(const std::string& path, const Strands& s, const Head& head, con
   if (sdf) std::printf("  inside head        %.3f %% of points\n", 100.0 * penetration_fraction(s, *sdf));
   if (s.empty()) return;
   // What haar_eval scores prompts with (haar/eval/attributes.h), with the numbers behind each call.
-  const AttributeMeasurement m = measure_hair(s, head, head_landmarks(head));
+  const AttributeMeasurement m = measure_hair(s, head, landmarks);
   std::printf("  measured           length %s, texture %s, bangs %s%s\n", to_string(m.attributes.length).c_str(),
               to_string(m.attributes.texture).c_str(), to_string(m.attributes.bangs).c_str(), m.attributes.afro ? ", afro" : "");
   std::printf("  texture numbers    curvature %.1f /m, curl radius %.1f mm, periodic %.0f %% of strands\n", m.curvature, 1e3 * m.curl_radius,
@@ -356,7 +356,8 @@ int main(int argc, char** argv) {
     } else if (*info) {
       const Head h = load_configured_head(head_from(head_obj));
       const HeadSdf sdf = load_or_build_head_sdf(h.mesh);
-      for (const auto& f : inputs) print_info(f, read_reported(f, ro), h, &sdf);
+      const HeadLandmarks landmarks = head_landmarks(h);
+      for (const auto& f : inputs) print_info(f, read_reported(f, ro), h, landmarks, &sdf);
     } else if (*head) {
       const Head h = build_default_head(hb);
       save_head_obj(head_out, h);
@@ -379,11 +380,9 @@ int main(int argc, char** argv) {
       if (s_afro) a.afro = true;
       const HairAttributes asked = a;
       a = synth.complete_attributes(a, common.seed, s_index);
-      if (a.length != asked.length || a.texture != asked.texture || a.volume != asked.volume || a.bangs != asked.bangs || a.parting != asked.parting)
-        spdlog::warn(
-            "grown as {} {} hair, volume {}, bangs {}, parting {}: the synthesiser cannot grow {} {} hair with volume {}, bangs {}, parting {}",
-            to_string(a.length), to_string(a.texture), to_string(a.volume), to_string(a.bangs), to_string(a.parting), to_string(asked.length),
-            to_string(asked.texture), to_string(asked.volume), to_string(asked.bangs), to_string(asked.parting));
+      HairAttributes settled = a;
+      settled.curl_radius = asked.curl_radius;  // a new curl size is not a change of what was asked
+      if (!(settled == asked)) spdlog::warn("grown as {}: the synthesiser cannot grow {}", describe(a), describe(asked));
       const auto t0 = std::chrono::steady_clock::now();
       const Strands s = synth.grow(a, common.seed, s_index);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

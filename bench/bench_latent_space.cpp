@@ -220,21 +220,22 @@ int main(int argc, char** argv) {
     if (!resample_only) {
       {
         AgreementTally tally;
-        std::map<std::string, std::vector<float>> by_texture, radius_by_texture;
+        std::map<std::string, std::pair<std::vector<float>, std::vector<float>>> by_texture;  // curvature, curl radius (mm)
         const std::int64_t n = std::min<std::int64_t>(64, X.size(0));
         for (std::int64_t r = 0; r < n; ++r) {
           const auto& label = labels[static_cast<std::size_t>(r)];
           if (!label) continue;
           const AttributeMeasurement a = measure(X[r]);
           tally.add(compare_attributes(*label, a.attributes));
-          by_texture[to_string(label->texture)].push_back(a.curvature);
-          radius_by_texture[to_string(label->texture)].push_back(1e3f * a.curl_radius);
+          auto& [curvature, radius] = by_texture[to_string(label->texture)];
+          curvature.push_back(a.curvature);
+          radius.push_back(1e3f * a.curl_radius);
         }
         std::printf("reference guide maps decoded, measured vs labelled (%d): length %.1f %% texture %.1f %% bangs %.1f %%\n", tally.count,
                     100.0 * tally.length / tally.count, 100.0 * tally.texture / tally.count, 100.0 * tally.bangs / tally.count);
-        for (auto& [t, c] : by_texture) {
+        for (auto& [t, values] : by_texture) {
+          auto& [c, r] = values;
           std::sort(c.begin(), c.end());
-          std::vector<float>& r = radius_by_texture[t];
           std::sort(r.begin(), r.end());
           std::printf("  %-8s n=%zu curvature median %.1f [%.1f, %.1f], curl radius median %.1f mm [%.1f, %.1f]\n", t.c_str(), c.size(),
                       c[c.size() / 2], c.front(), c.back(), r[r.size() / 2], r.front(), r.back());

@@ -34,15 +34,16 @@ float mid_curl(const SynthConfig& c, Texture t) {
   return 0.5f * (r.radius_min + r.radius_max);
 }
 
-std::vector<Case> cases(const SynthConfig& c) {
+// Each case completed by the synthesiser's own rules (e.g. a buzz cut has no parting, kinky coils stop at
+// the shoulders), with the middle curl size of its texture.
+std::vector<Case> cases(const SynthConfig& c, const Synthesizer& synth, std::uint64_t seed) {
   HairAttributes base;
   base.length = LengthClass::Shoulder;
   base.parting = Parting::Left;
   std::vector<Case> out;
   const auto add = [&](const std::string& what, HairAttributes a) {
     a.curl_radius = mid_curl(c, a.texture);
-    if (a.length == LengthClass::Buzz) a.parting = Parting::None, a.volume = Volume::Flat;
-    out.push_back({what, a});
+    out.push_back({what, synth.complete_attributes(a, seed, out.size())});
   };
   for (LengthClass v : all_length_classes()) add("length", [&] { auto a = base; a.length = v; return a; }());
   for (Texture v : all_textures()) add("texture", [&] { auto a = base; a.texture = v; a.length = LengthClass::Armpit; return a; }());
@@ -53,17 +54,8 @@ std::vector<Case> cases(const SynthConfig& c) {
   afro.afro = true;
   afro.length = LengthClass::Chin;
   afro.texture = Texture::Kinky;
-  afro.volume = Volume::Voluminous;
-  afro.bangs = Bangs::None;
-  afro.parting = Parting::None;
   add("afro", afro);
   return out;
-}
-
-std::string caption(const HairAttributes& a) {
-  std::string s = to_string(a.length) + " " + to_string(a.texture) + (a.afro ? " afro" : "");
-  s += " | bangs " + to_string(a.bangs) + " | part " + to_string(a.parting) + " | " + to_string(a.volume);
-  return s;
 }
 
 }  // namespace
@@ -97,7 +89,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> captions;
     double total = 0, worst = 0;
     int runs = 0;
-    const std::vector<Case> all = cases(cfg);
+    const std::vector<Case> all = cases(cfg, synth, common.seed);
     for (std::size_t i = 0; i < all.size(); ++i) {
       if (!only.empty() && all[i].varied != only) continue;
       const HairAttributes& a = all[i].attributes;
@@ -108,8 +100,7 @@ int main(int argc, char** argv) {
       ++runs;
       worst = std::max(worst, s);
       const double pen = 100.0 * penetration_fraction(hair, sdf);
-      std::printf("%-8s %-44s %6zu strands  %.3f s  inside head %.3f %%\n", all[i].varied.c_str(), caption(a).c_str(),
-                  hair.num_strands(), s, pen);
+      std::printf("%-8s %-44s %6zu strands  %.3f s  inside head %.3f %%\n", all[i].varied.c_str(), describe(a).c_str(), hair.num_strands(), s, pen);
       if (!sheet.empty()) {
         RenderOptions ro;
         ro.width = ro.height = size;
@@ -118,7 +109,7 @@ int main(int argc, char** argv) {
         ro.line_width = 1.f;
         ro.seed = i;
         images.push_back(render_hair(hair, &head.mesh, ro));
-        captions.push_back(caption(a));
+        captions.push_back(describe(a));
       }
     }
     std::printf("mean %.3f s, worst %.3f s per %d-strand hairstyle (one thread)\n", total / std::max(1, runs),

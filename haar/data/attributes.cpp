@@ -102,6 +102,11 @@ std::string named_style(const HairAttributes& a) {
   return "";
 }
 
+std::string describe(const HairAttributes& a) {
+  return to_string(a.length) + " " + to_string(a.texture) + (a.afro ? " afro" : "") + " | bangs " + to_string(a.bangs) + " | part " +
+         to_string(a.parting) + " | " + to_string(a.volume);
+}
+
 bool operator==(const HairAttributes& a, const HairAttributes& b) {
   return a.length == b.length && a.texture == b.texture && a.curl_radius == b.curl_radius && a.bangs == b.bangs &&
          a.parting == b.parting && a.volume == b.volume && a.afro == b.afro;

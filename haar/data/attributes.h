@@ -48,6 +48,9 @@ const std::vector<Volume>& all_volumes();
 // else empty.
 std::string named_style(const HairAttributes& a);
 
+// One line for logs and contact sheets: "chin curly afro | bangs none | part none | voluminous".
+std::string describe(const HairAttributes& a);
+
 bool operator==(const HairAttributes& a, const HairAttributes& b);
 
 }  // namespace haar

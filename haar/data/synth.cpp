@@ -320,20 +320,17 @@ HairAttributes Synthesizer::draw_attributes(std::uint64_t seed, std::uint64_t in
   HairAttributes a;
   a.afro = uniform(rng) < c.afro_probability;
   if (a.afro) {
-    // An afro: coily or curly, voluminous, no bangs or parting, ear to neck length (its rounded size).
+    // Its size (ear to neck) and coils or curls; apply_attribute_rules settles the rest.
     a.length = draw(Weights<3>{1, 2, 1}, std::vector<LengthClass>{LengthClass::Ear, LengthClass::Chin, LengthClass::Neck}, rng);
     a.texture = uniform(rng) < 0.65f ? Texture::Kinky : Texture::Curly;
-    a.volume = Volume::Voluminous;
-    a.bangs = Bangs::None;
-    a.parting = Parting::None;
   } else {
     a.length = draw(c.length_weights, all_length_classes(), rng);
     a.texture = draw(c.texture_weights, all_textures(), rng);
     a.bangs = draw(c.bangs_weights, all_bangs(), rng);
     a.parting = draw(c.parting_weights, all_partings(), rng);
     a.volume = draw(c.volume_weights, all_volumes(), rng);
-    apply_attribute_rules(a);
   }
+  apply_attribute_rules(a);
   if (a.texture != Texture::Straight) {
     const auto& r = c.curl[static_cast<std::size_t>(a.texture) - 1];
     a.curl_radius = uniform(rng, r.radius_min, r.radius_max);
