@@ -10,6 +10,9 @@
 //  5. SDEdit from the references at rising σ_start: from which noise level on the texture is lost;
 //  6. what knowing the texture or length class is worth to the ideal per-texel Gaussian-mixture
 //     denoiser at each σ (the training signal a prompt naming it can give; --class-worth-only);
+//  7. with --texel-mlp: per-texel MLP denoisers, trained here on the references' texels, against the
+//     per-texel Gaussian one: how much noise a model of single strands can remove at small σ, and how
+//     references noised to σ and brought back by it decode;
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
 // per-texel Gaussian surrogate of each texture class decodes.
@@ -17,11 +20,14 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <optional>
 
 #include "haar/core/app.h"
+#include "haar/core/progress.h"
 #include "haar/core/runtime.h"
 #include "haar/data/dataset.h"
 #include "haar/data/latent_store.h"
@@ -30,6 +36,7 @@
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_config.h"
 #include "haar/models/latent_map.h"
+#include "haar/models/unet.h"
 
 using namespace haar;
 using torch::indexing::Slice;
@@ -127,6 +134,131 @@ void print_class_worth(const torch::Tensor& texels, const std::vector<std::int64
   }
 }
 
+// An unconditional denoiser of single texels with EDM's preconditioning: D = c_skip·y + c_out·F(c_in·y, σ).
+struct TexelDenoiserImpl : torch::nn::Module {
+  torch::nn::Sequential net{nullptr};
+  double sigma_data;
+  TexelDenoiserImpl(std::int64_t channels, int width, int depth, double sd) : sigma_data(sd) {
+    net = register_module("net", torch::nn::Sequential());
+    std::int64_t in = channels + kTexelSigmaFeatures;
+    for (int i = 0; i < depth; ++i, in = width) {
+      net->push_back(torch::nn::Linear(in, width));
+      net->push_back(torch::nn::SiLU());
+    }
+    net->push_back(torch::nn::Linear(in, channels));
+  }
+  // y [N, C], sigma [N]
+  torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma) {
+    const torch::Tensor s2 = sigma.pow(2).unsqueeze(1), d2 = torch::full_like(s2, sigma_data * sigma_data);
+    const torch::Tensor c_skip = d2 / (s2 + d2), c_out = sigma.unsqueeze(1) * sigma_data / (s2 + d2).sqrt();
+    return c_skip * y + c_out * net->forward(torch::cat({y / (s2 + d2).sqrt(), texel_sigma_features(sigma)}, 1));
+  }
+};
+TORCH_MODULE(TexelDenoiser);
+
+// Trains one TexelDenoiser per width on the even maps' texels (ln σ uniform in [ln 0.01, ln 10], EDM's
+// uniform F-space weighting, Adam with a cosine decay), then scores it on the odd maps' texels against the
+// per-texel Gaussian (Wiener) denoiser, and decodes references noised to σ_start and brought back with
+// 12 Euler steps of it.
+void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const std::vector<std::optional<HairAttributes>>& labels,
+                     const std::function<AttributeMeasurement(const torch::Tensor&)>& measure, const std::vector<int>& widths, int steps,
+                     std::uint64_t seed) {
+  const std::int64_t N = X.size(0), C = X.size(1), P = X.size(2);
+  const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
+  const torch::Tensor train = texels(X.slice(0, 0, N, 2)), held = texels(X.slice(0, 1, N, 2));
+  constexpr double kSigmaData = 0.5, kLo = 0.01, kHi = 10;
+  constexpr std::int64_t kBatch = 4096;
+  std::vector<TexelDenoiser> nets;
+  {
+    const torch::AutoGradMode grad(true);  // the caller measures without gradients
+    for (int w : widths) {
+      torch::manual_seed(seed);
+      TexelDenoiser d(C, w, 3, kSigmaData);
+      torch::optim::Adam opt(d->parameters(), torch::optim::AdamOptions(1e-3));
+      Progress bar("texel mlp " + std::to_string(w), steps);
+      for (int s = 0; s < steps; ++s) {
+        for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(0.5e-3 * (1 + std::cos(M_PI * s / steps)));
+        const torch::Tensor x0 = train.index_select(0, torch::randint(train.size(0), {kBatch}, torch::kLong));
+        const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
+        const torch::Tensor c_out = sigma.unsqueeze(1) * kSigmaData / (sigma.pow(2).unsqueeze(1) + kSigmaData * kSigmaData).sqrt();
+        const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma) - x0) / c_out).pow(2).mean();
+        opt.zero_grad();
+        loss.backward();
+        opt.step();
+        bar.tick();
+      }
+      bar.done();
+      d->eval();
+      nets.push_back(d);
+    }
+  }
+  torch::NoGradGuard no_grad;
+  const Spectrum g = principal(train);
+  const torch::Tensor lambda = g.values.clamp_min(0);
+  torch::manual_seed(seed + 1);
+  const torch::Tensor x0 = held.slice(0, 0, std::min<std::int64_t>(held.size(0), 200000)), noise = torch::randn_like(x0);
+  std::printf("\nper-texel denoisers on %lld held-out texels (trained on %lld, %d steps of %lld): RMS error of D\n",
+              static_cast<long long>(x0.size(0)), static_cast<long long>(train.size(0)), steps, static_cast<long long>(kBatch));
+  std::printf("%8s %10s", "sigma", "gaussian");
+  for (int w : widths) std::printf(" %9s%-4d", "mlp ", w);
+  std::printf("\n");
+  for (double sigma : {0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0}) {
+    const torch::Tensor y = x0 + sigma * noise;
+    const torch::Tensor wiener = g.mean + ((y - g.mean).mm(g.vectors) * (lambda / (lambda + sigma * sigma))).mm(g.vectors.t());
+    std::printf("%8.2f %10.4f", sigma, (wiener - x0).pow(2).mean().sqrt().item<double>());
+    for (auto& d : nets) std::printf(" %13.4f", (d->forward(y, torch::full({y.size(0)}, sigma)) - x0).pow(2).mean().sqrt().item<double>());
+    std::printf("\n");
+  }
+  std::vector<std::int64_t> rows;  // held-out maps, four per texture class
+  std::map<int, int> per_class;
+  for (std::int64_t r = 1; r < N; r += 2)
+    if (labels[static_cast<std::size_t>(r)] && per_class[static_cast<int>(labels[static_cast<std::size_t>(r)]->texture)]++ < 4) rows.push_back(r);
+  const torch::Tensor m = mask.to(torch::kFloat);
+  const auto bring_back = [&](TexelDenoiser& d, const torch::Tensor& start, double sigma_start) {
+    constexpr int kSteps = 12;
+    torch::Tensor y = start.permute({1, 2, 0}).reshape({-1, C});
+    for (int i = 0; i < kSteps; ++i) {
+      const double s = sigma_start * std::pow(0.002 / sigma_start, i / (kSteps - 1.0)),
+                   next = i + 1 < kSteps ? sigma_start * std::pow(0.002 / sigma_start, (i + 1) / (kSteps - 1.0)) : 0.0;
+      y = y + (next - s) * (y - d->forward(y, torch::full({y.size(0)}, s))) / s;
+    }
+    return y.reshape({P, P, C}).permute({2, 0, 1}) * m;
+  };
+  for (double sigma_start : {0.1, 0.5}) {
+    std::printf(
+        "\n%zu held-out references noised to sigma %.1f and brought back by each denoiser: texture kept, latent RMS, median curvature (1/m)\n",
+        rows.size(), sigma_start);
+    std::printf("%-10s %8s %7s %9s %9s %9s %9s\n", "", "texture", "rms", "straight", "wavy", "curly", "kinky");
+    std::vector<std::string> names = {"noised"};
+    for (int w : widths) names.push_back("mlp " + std::to_string(w));
+    for (std::size_t v = 0; v < names.size(); ++v) {
+      torch::manual_seed(seed + 2);
+      int kept = 0;
+      double sq = 0;
+      std::map<int, std::vector<float>> curvature;
+      for (std::int64_t r : rows) {
+        const HairAttributes& want = *labels[static_cast<std::size_t>(r)];
+        const torch::Tensor start = X[r] + sigma_start * torch::randn_like(X[r]) * m;
+        const torch::Tensor z = v == 0 ? start : bring_back(nets[v - 1], start, sigma_start);
+        sq += (z - X[r]).pow(2).sum().item<double>() / (m.sum().item<double>() * static_cast<double>(C));
+        const AttributeMeasurement a = measure(z);
+        kept += a.attributes.texture == want.texture;
+        curvature[static_cast<int>(want.texture)].push_back(a.curvature);
+      }
+      std::printf("%-10s %4d/%-3zu %7.3f", names[v].c_str(), kept, rows.size(), std::sqrt(sq / static_cast<double>(rows.size())));
+      for (int t = 0; t < 4; ++t) {
+        auto& c = curvature[t];
+        std::sort(c.begin(), c.end());
+        if (c.empty())
+          std::printf(" %9s", "-");
+        else
+          std::printf(" %9.1f", c[c.size() / 2]);
+      }
+      std::printf("\n");
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -149,6 +281,13 @@ int main(int argc, char** argv) {
   bool class_worth_only = false;
   app.add_flag("--class-worth-only", class_worth_only,
                "After the principal spectrum, run only the worth of knowing the texture / length class to the ideal Gaussian-mixture denoiser");
+  bool texel_mlp = false;
+  std::vector<int> texel_widths = {128, 512};
+  int texel_steps = 3000;
+  app.add_flag("--texel-mlp", texel_mlp,
+               "After the principal spectrum, run only per-texel MLP denoisers trained on the references (use --hairstyles 1200 or more)");
+  app.add_option("--texel-widths", texel_widths, "Widths of those MLPs (three hidden layers each)")->capture_default_str();
+  app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();
@@ -202,6 +341,14 @@ int main(int argc, char** argv) {
       len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
       both.push_back(a ? tex.back() * 100 + len.back() : -1);
     }
+    const auto measure = [&](const torch::Tensor& z) {
+      Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
+      return measure_hair(st, head, landmarks);
+    };
+    if (texel_mlp) {
+      print_texel_mlp(X, mask, labels, measure, texel_widths, texel_steps, common.seed);
+      return 0;
+    }
     {
       const torch::Tensor per_map = X.permute({0, 2, 3, 1}).index({Slice(), mask});  // [N, M, C]
       print_class_worth(per_map, tex, "texture", common.seed);
@@ -209,10 +356,6 @@ int main(int argc, char** argv) {
       print_class_worth(per_map, both, "texture and length", common.seed);
       if (class_worth_only) return 0;
     }
-    const auto measure = [&](const torch::Tensor& z) {
-      Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
-      return measure_hair(st, head, landmarks);
-    };
     GenerateOptions g;
     g.steps = steps;
     g.seed = common.seed;

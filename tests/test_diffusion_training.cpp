@@ -335,6 +335,50 @@ TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion]
   CHECK_THROWS_WITH(haar::read_diffusion_training_config(width), Catch::Contains("context_dim"));
 }
 
+TEST_CASE("init_from warm-starts a run from a model directory and may add a texel MLP", "[diffusion][train]") {
+  TinyRun t("diffusion_warm", 4);
+  t.config.model.normalization = haar::LatentNormalization::Whiten;
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  const fs::path source = t.run / "model";
+
+  haar::DiffusionTrainingConfig warm = t.config;
+  warm.init_from = source.string();
+  warm.model.unet.texel_mlp_width = 16;
+  warm.train.steps = 2;
+  warm.train.lr = 1e-12;  // the weights stay the source's, so what was copied can be compared
+  REQUIRE(haar::train_diffusion(warm, t.dir / "warm", false, torch::kCPU));
+  const auto before = haar::read_safetensors(source / "diffusion.safetensors");
+  const auto after = haar::read_safetensors(t.dir / "warm" / "model" / "diffusion.safetensors");
+  CHECK(after.size() == before.size() + 8);
+  for (const auto& [name, tensor] : before) {
+    INFO(name);
+    REQUIRE(after.count(name));
+    CHECK((after.at(name) - tensor).abs().max().item<float>() < 1e-6f);
+  }
+  // Latent space and vocabulary are the source's, not re-measured from the data.
+  const auto map_a = haar::read_safetensors(source / "latents.safetensors"),
+             map_b = haar::read_safetensors(t.dir / "warm" / "model" / "latents.safetensors");
+  for (const auto& [name, tensor] : map_a) CHECK(torch::equal(tensor, map_b.at(name)));
+  CHECK(haar::testing::read_text(source / "vocab.txt") == haar::testing::read_text(t.dir / "warm" / "model" / "vocab.txt"));
+  haar::DiffusionModel model(t.dir / "warm" / "model", torch::kCPU);
+  CHECK(model.config().unet.texel_mlp_width == 16);
+
+  // Refused before anything is written: a source with modules the configured model lacks, or another VAE.
+  haar::DiffusionTrainingConfig back = t.config;
+  back.init_from = (t.dir / "warm" / "model").string();
+  CHECK_THROWS_WITH(haar::train_diffusion(back, t.dir / "back", false, torch::kCPU),
+                    Catch::Contains("texel_mlp") && Catch::Contains("only add modules"));
+  CHECK(!fs::exists(t.dir / "back"));
+  torch::manual_seed(8);
+  haar::StrandVAE other(haar::testing::tiny_strand_vae_options(16));
+  haar::save_strand_vae(source / "vae.safetensors", other);
+  CHECK_THROWS_WITH(haar::train_diffusion(warm, t.dir / "other_vae", false, torch::kCPU), Catch::Contains("VAE") && Catch::Contains("init_from"));
+  CHECK(!fs::exists(t.dir / "other_vae"));
+  warm.init_from = (t.dir / "nowhere").string();
+  CHECK_THROWS_WITH(haar::train_diffusion(warm, t.dir / "nowhere_run", false, torch::kCPU), Catch::Contains("model.yaml"));
+  CHECK(!fs::exists(t.dir / "nowhere_run"));
+}
+
 TEST_CASE("walk_evenness: the path, its largest step and that step's share", "[diffusion][edit]") {
   const haar::WalkEvenness even = haar::walk_evenness({0.1, 0.1, 0.1, 0.1});
   CHECK(even.path == Approx(0.4));

@@ -160,6 +160,99 @@ TEST_CASE("norm_groups keeps the parameter layout and decides whether a GroupNor
   CHECK_THROWS_AS(haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 64\n", "u.yaml")), haar::ConfigError);
 }
 
+TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the reference layout alone and learns", "[unet]") {
+  haar::UNetOptions o = tiny();
+  torch::manual_seed(5);
+  haar::UNet plain(o);
+  o.texel_mlp_width = 24;
+  o.texel_mlp_depth = 2;
+  torch::manual_seed(5);
+  haar::UNet with(o);
+  REQUIRE(with->texel_mlp);
+  CHECK_FALSE(plain->texel_mlp);
+  // Inputs: the latent (8), the last features (model_channels 32) and 16 σ features; two hidden layers.
+  const std::int64_t in = 8 + 32 + haar::kTexelSigmaFeatures;
+  CHECK(count_parameters(*with) == count_parameters(*plain) + (in * 24 + 24) + (24 * 24 + 24) + (24 * 8 + 8));
+  CHECK(count_parameters(*with->texel_mlp) == (in * 24 + 24) + (24 * 24 + 24) + (24 * 8 + 8));
+  const auto params = with->named_parameters();
+  CHECK(params["texel_mlp.4.weight"].sizes() == torch::IntArrayRef({8, 24}));
+  CHECK(params["texel_mlp.4.weight"].abs().max().item<float>() == 0.f);
+  for (const auto& item : plain->named_parameters()) {  // the reference's names and shapes are untouched
+    INFO(item.key());
+    REQUIRE(params.contains(item.key()));
+    CHECK(torch::equal(params[item.key()], item.value()));
+  }
+
+  // Zero-initialised, it changes nothing; with random weights the output depends on it, texel by texel.
+  for (auto& p : plain->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  haar::restore_state_keeping_new(*with, haar::named_state(*plain), "<plain>");
+  const torch::Tensor x = torch::randn({2, 8, 16, 16}), sigma = torch::tensor({0.05f, 3.f}), ctx = torch::randn({2, 5, 16});
+  {
+    torch::NoGradGuard no_grad;
+    CHECK((with->forward(x, sigma, ctx) - plain->forward(x, sigma, ctx)).abs().max().item<float>() < 1e-6f);
+  }
+  torch::optim::Adam opt(with->texel_mlp->parameters(), 1e-2);
+  const torch::Tensor target = torch::randn({2, 8, 16, 16});
+  const auto loss = [&] { return (with->forward(x, sigma, ctx) - target).pow(2).mean(); };
+  const double before = loss().item<double>();
+  for (int i = 0; i < 20; ++i) {
+    opt.zero_grad();
+    loss().backward();
+    opt.step();
+  }
+  CHECK(loss().item<double>() < before);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor base = plain->forward(x, sigma, ctx), y = with->forward(x, sigma, ctx);
+  CHECK((y - base).abs().max().item<float>() > 1e-3f);
+  // It reads σ: the same input at another noise level gets another correction.
+  const torch::Tensor y2 = with->forward(x, torch::tensor({0.5f, 3.f}), ctx) - plain->forward(x, torch::tensor({0.5f, 3.f}), ctx);
+  CHECK((y2[0] - (y - base)[0]).abs().max().item<float>() > 1e-4f);
+  CHECK((y2[1] - (y - base)[1]).abs().max().item<float>() < 1e-5f);
+
+  // Octave features of ¼·ln σ: at σ = 1 every cos is 1 and every sin 0; at σ = e⁴ the k-th pair is (cos 2^k, sin 2^k).
+  const torch::Tensor f = haar::texel_sigma_features(torch::tensor({1.f, static_cast<float>(std::exp(4.0))}));
+  CHECK(f.sizes() == torch::IntArrayRef({2, haar::kTexelSigmaFeatures}));
+  CHECK(f[0].slice(0, 0, 8).sum().item<float>() == Approx(8.f));
+  CHECK(f[0].slice(0, 8).abs().max().item<float>() < 1e-6f);
+  CHECK(f[1][3].item<float>() == Approx(std::cos(8.0)).margin(1e-4));
+  CHECK(f[1][8 + 3].item<float>() == Approx(std::sin(8.0)).margin(1e-4));
+
+  const auto read = haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 512\ntexel_mlp_depth: 2\n", "u.yaml"));
+  CHECK(read.texel_mlp_width == 512);
+  CHECK(read.texel_mlp_depth == 2);
+  CHECK(haar::UNetOptions{}.texel_mlp_width == 0);  // the paper config keeps the reference's 859,866,624 parameters
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_depth: 0\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_depth"));
+}
+
+TEST_CASE("restore_state_keeping_new copies a smaller model's tensors and refuses more than added modules", "[unet]") {
+  haar::UNetOptions o = tiny();
+  torch::manual_seed(6);
+  haar::UNet small(o);
+  for (auto& p : small->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  o.texel_mlp_width = 16;
+  haar::UNet big(o);
+  const torch::Tensor fresh = big->texel_mlp->parameters().front().clone();
+  const std::vector<std::string> added = haar::restore_state_keeping_new(*big, haar::named_state(*small), "small.safetensors");
+  CHECK(added.size() == 8);  // four Linear layers, weight and bias
+  for (const auto& name : added) CHECK(name.rfind("texel_mlp.", 0) == 0);
+  CHECK(torch::equal(big->texel_mlp->parameters().front(), fresh));
+  const auto b = big->named_parameters();
+  for (const auto& item : small->named_parameters()) CHECK(torch::equal(b[item.key()], item.value()));
+  // The other way round the source holds tensors the model lacks; a shape change is refused too.
+  CHECK_THROWS_WITH(haar::restore_state_keeping_new(*small, haar::named_state(*big), "big.safetensors"),
+                    Catch::Contains("big.safetensors") && Catch::Contains("texel_mlp") && Catch::Contains("only add modules"));
+  haar::TensorMap wrong = haar::named_state(*small);
+  wrong["out.2.weight"] = torch::zeros({3, 3});
+  CHECK_THROWS_WITH(haar::restore_state_keeping_new(*big, wrong, "wrong.safetensors"), Catch::Contains("out.2.weight") && Catch::Contains("shape"));
+}
+
 TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet]") {
   const torch::Tensor e = haar::sigma_embedding(torch::tensor({2.f}), 320);
   CHECK(e.sizes() == torch::IntArrayRef({1, 320}));

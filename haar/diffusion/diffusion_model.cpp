@@ -101,6 +101,8 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["sigma_embedding"] = m.unet.quarter_log_sigma ? "quarter_log" : "raw";
   u["pooled_context"] = m.unet.pooled_context;
   u["norm_groups"] = m.unet.norm_groups;
+  u["texel_mlp_width"] = m.unet.texel_mlp_width;
+  u["texel_mlp_depth"] = m.unet.texel_mlp_depth;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;

@@ -11,11 +11,19 @@ TensorMap named_state(torch::nn::Module& m, const std::string& prefix) {
   return out;
 }
 
-void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const std::filesystem::path& file) {
+namespace {
+
+// Copies prefix+name of `tensors` into each parameter and buffer of `m` that it holds; returns the names
+// it does not hold.
+std::vector<std::string> copy_present(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const std::filesystem::path& file) {
   torch::NoGradGuard no_grad;
+  std::vector<std::string> absent;
   const auto copy = [&](const std::string& name, torch::Tensor& target) {
     const auto it = tensors.find(prefix + name);
-    if (it == tensors.end()) throw IoError(file.string() + ": missing tensor '" + prefix + name + "'");
+    if (it == tensors.end()) {
+      absent.push_back(name);
+      return;
+    }
     if (it->second.sizes() != target.sizes())
       throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) + ", the model wants " +
                     c10::str(target.sizes()) + " (was the config changed?)");
@@ -23,6 +31,22 @@ void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::st
   };
   for (auto& p : m.named_parameters(true)) copy(p.key(), p.value());
   for (auto& b : m.named_buffers(true)) copy(b.key(), b.value());
+  return absent;
+}
+
+}  // namespace
+
+void restore_state(torch::nn::Module& m, const TensorMap& tensors, const std::string& prefix, const std::filesystem::path& file) {
+  const std::vector<std::string> absent = copy_present(m, tensors, prefix, file);
+  if (!absent.empty()) throw IoError(file.string() + ": missing tensor '" + prefix + absent.front() + "'");
+}
+
+std::vector<std::string> restore_state_keeping_new(torch::nn::Module& m, const TensorMap& tensors, const std::filesystem::path& file) {
+  const TensorMap own = named_state(m);
+  for (const auto& [name, t] : tensors)
+    if (!own.count(name))
+      throw IoError(file.string() + ": holds '" + name + "', which the configured model lacks; a warm start may only add modules");
+  return copy_present(m, tensors, "", file);
 }
 
 void ema_update(torch::nn::Module& ema, torch::nn::Module& model, double decay) {

@@ -134,6 +134,13 @@ torch::Tensor EmbedSequentialImpl::forward(torch::Tensor x, const torch::Tensor&
   return x;
 }
 
+torch::Tensor texel_sigma_features(const torch::Tensor& sigma) {
+  // Octave frequencies of ¼·ln σ resolve small noise levels, which the raw-σ sinusoid barely separates.
+  const torch::Tensor args = (0.25 * sigma.to(torch::kFloat).log()).unsqueeze(1) *
+                             torch::pow(2.0, torch::arange(kTexelSigmaFeatures / 2, sigma.options().dtype(torch::kFloat))).unsqueeze(0);
+  return torch::cat({torch::cos(args), torch::sin(args)}, 1);
+}
+
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim) {
   const int half = dim / 2;
   const torch::Tensor freqs = torch::exp(-std::log(10000.0) * torch::arange(half, sigma.options().dtype(torch::kFloat)) / static_cast<double>(half));
@@ -161,6 +168,8 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
   o.pooled_context = c.get("pooled_context", o.pooled_context);
   o.norm_groups = c.get_in_range("norm_groups", o.norm_groups, 1, 32);
+  o.texel_mlp_width = c.get_in_range("texel_mlp_width", o.texel_mlp_width, 0, 16384);
+  o.texel_mlp_depth = c.get_in_range("texel_mlp_depth", o.texel_mlp_depth, 1, 16);
   if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
@@ -237,6 +246,18 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   PackedConv2d last = conv(mc, o.out_channels, 3);
   zero_parameters(last);
   out = register_module("out", nn::Sequential(group_norm(o.norm_groups, mc), nn::SiLU(), last));
+  if (o.texel_mlp_width > 0) {
+    texel_mlp = register_module("texel_mlp", nn::Sequential());
+    int width = o.in_channels + mc + kTexelSigmaFeatures;
+    for (int i = 0; i < o.texel_mlp_depth; ++i) {
+      texel_mlp->push_back(nn::Linear(width, o.texel_mlp_width));
+      texel_mlp->push_back(nn::SiLU());
+      width = o.texel_mlp_width;
+    }
+    nn::Linear final(width, o.out_channels);
+    zero_parameters(final);
+    texel_mlp->push_back(final);
+  }
 }
 
 torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask) {
@@ -264,7 +285,13 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
     h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, ctx, context_mask);
     skips.pop_back();
   }
-  return out->forward(h).to(torch::kFloat);
+  if (!texel_mlp) return out->forward(h).to(torch::kFloat);
+  const torch::Tensor features = out->ptr(1)->as<nn::SiLUImpl>()->forward(out->ptr(0)->as<GroupNorm32Impl>()->forward(h));
+  const torch::Tensor f = out->ptr(2)->as<PackedConv2dImpl>()->forward(features).to(torch::kFloat);
+  const std::int64_t B = x.size(0), H = x.size(2), W = x.size(3);
+  const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
+  const torch::Tensor in = torch::cat({x.to(dtype), features.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
+  return f + texel_mlp->forward(in).to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
 }
 
 void UNetImpl::set_precision(Precision p) {

@@ -35,6 +35,13 @@ struct UNetOptions {
   // path can see how much energy a latent direction carries, i.e. whether it holds noise or strand
   // detail. Fewer groups keep the channels' relative scales. Parameter shapes do not depend on it.
   int norm_groups = 32;
+  // A per-texel MLP (width 0 = none, the reference) beside the output conv: from each texel's input
+  // latent, the U-Net's last features there and ¼·ln σ, it adds to the output through a zero-initialised
+  // last layer. A texel's latent is one strand, and telling strand detail from noise at small σ is a
+  // 64-d per-strand question; the 3×3 convolutions at full resolution are too narrow for it, while a
+  // 512-wide per-texel MLP alone removes most of the noise (docs/eval/report.md, "A per-texel MLP").
+  int texel_mlp_width = 0;
+  int texel_mlp_depth = 3;  // hidden layers
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -72,6 +79,7 @@ class UNetImpl : public torch::nn::Module {
   torch::nn::ModuleList input_blocks{nullptr}, output_blocks{nullptr};
   EmbedSequential middle_block{nullptr};
   torch::nn::Sequential out{nullptr};
+  torch::nn::Sequential texel_mlp{nullptr};  // only with options.texel_mlp_width > 0
 
  private:
   UNetOptions options_;
@@ -86,6 +94,10 @@ void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint
 // Mean of the real tokens of a context [B, L, D] under its padding mask [B, L] (all real when undefined):
 // [B, D] float32. The null condition's single zero token pools to zero.
 torch::Tensor pooled_context(const torch::Tensor& context, const torch::Tensor& mask);
+
+// What the per-texel MLP reads of σ: cos and sin of ¼·ln σ at octave frequencies 1, 2, 4, … [B, 16].
+constexpr int kTexelSigmaFeatures = 16;
+torch::Tensor texel_sigma_features(const torch::Tensor& sigma);
 
 // Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);

@@ -11,6 +11,7 @@
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/edm.h"
 #include "haar/diffusion/generate.h"
+#include "haar/models/module_state.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/image.h"
 #include "haar/render/strand_renderer.h"
@@ -122,6 +123,40 @@ Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, co
   return contact_sheet(cells, labels, {});
 }
 
+bool same_tensors(const TensorMap& a, const TensorMap& b) {
+  if (a.size() != b.size()) return false;
+  for (const auto& [name, t] : a) {
+    const auto it = b.find(name);
+    if (it == b.end() || !t.sizes().equals(it->second.sizes()) || !torch::equal(t, it->second)) return false;
+  }
+  return true;
+}
+
+// A warm start (c.init_from) takes over what the source's weights were trained against: its normalised
+// latent space and its vocabulary (the rows of its token embedding), which it writes into c.model. Returns
+// the new model's initial weights: the source's, plus fresh ones for modules the configured model adds.
+// Everything is checked here, before the run directory is written.
+TensorMap warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store) {
+  DiffusionModel source(c.init_from, torch::kCPU);
+  const DiffusionModelConfig& s = source.config();
+  if (s.normalization != c.model.normalization || s.text != c.model.text || s.guide_resolution != c.model.guide_resolution)
+    throw ConfigError(
+        "init_from " + c.init_from +
+        ": the source model's latents (normalise, guide_resolution) or text encoder differ from model:; a warm start may only add modules");
+  if (!same_tensors(read_safetensors(source.dir() / "vae.safetensors"), read_safetensors(store.vae_file())))
+    throw ConfigError("init_from " + c.init_from + ": its VAE differs from " + store.vae_file() +
+                      ", which encoded the latent store; encode the dataset with the source model's vae.safetensors");
+  c.model.latents = s.latents;
+  c.model.latent_scale = s.latent_scale;
+  if (c.model.text != TextSource::Precomputed && c.model.vocab.empty()) c.model.vocab = (source.dir() / "vocab.txt").string();
+  HaarDiffusion net(c.model, c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(c.model.vocab).size());
+  const TensorMap from = named_state(*source.net());
+  const std::vector<std::string> fresh = restore_state_keeping_new(*net, from, source.dir() / "diffusion.safetensors");
+  spdlog::info("warm start from {}: {} tensors copied, {} newly initialised{}{}", c.init_from, from.size(), fresh.size(),
+               fresh.empty() ? "" : ", e.g. ", fresh.empty() ? "" : fresh.front());
+  return named_state(*net);
+}
+
 }  // namespace
 
 DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
@@ -131,6 +166,7 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   c.train = read_train_config(root.section("train"));
   c.preview = read_preview_config(root.section("preview"));
   c.head = read_head_config(root.section("head"));
+  c.init_from = root.get<std::string>("init_from", "");
   root.finish();
   c.resolved_yaml = root.resolved_yaml();
   return c;
@@ -209,6 +245,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const LatentStore& store = *store_ptr;
   const int T = store.T();
 
+  const TensorMap warm = c.init_from.empty() ? TensorMap{} : warm_start_state(c, store);
   start_run_dir(run_dir, c.resolved_yaml);
   const SplitMaps train = load_split(dataset, store, Split::Train, c.data.max_train_hairstyles);
   const SplitMaps val = load_split(dataset, store, Split::Val, c.data.max_val_hairstyles);
@@ -224,17 +261,23 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   {
     const torch::Tensor texels = in_scalp_latents(train.maps, mask);
     if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / texels.std().item<double>();
-    c.model.latents = c.model.normalization == LatentNormalization::Whiten
-                          ? LatentNormalizer::whiten(texels, c.model.denoiser.sigma_data, c.model.whiten_floor)
-                          : LatentNormalizer::scale(store.channels(), c.model.latent_scale);
+    if (warm.empty())
+      c.model.latents = c.model.normalization == LatentNormalization::Whiten
+                            ? LatentNormalizer::whiten(texels, c.model.denoiser.sigma_data, c.model.whiten_floor)
+                            : LatentNormalizer::scale(store.channels(), c.model.latent_scale);
   }
   spdlog::info("hairstyles: {} for training, {} held out; latents T={} → guides {}×{}, scale {:.4f}{}", train.maps.size(0),
                val.maps.defined() ? val.maps.size(0) : 0, T, P, P, c.model.latent_scale,
                c.model.normalization == LatentNormalization::Whiten ? ", whitened" : "");
 
   const ConditionSource conditions(c.model, train.captions, vocab, device);
-  Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(HaarDiffusion(c.model, vocab_size).ptr()); }, c.train,
-                  run_dir, device);
+  Trainer trainer(
+      [&] {
+        HaarDiffusion net(c.model, vocab_size);
+        if (!warm.empty()) restore_state(*net, warm, "", c.init_from);
+        return std::static_pointer_cast<torch::nn::Module>(net.ptr());
+      },
+      c.train, run_dir, device);
   trainer.set_run_info(c.resolved_yaml + "\n# measured latent scale: " + std::to_string(c.model.latent_scale) + "\n");
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
   auto* model = dynamic_cast<HaarDiffusionImpl*>(&trainer.model());

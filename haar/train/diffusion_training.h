@@ -42,6 +42,9 @@ struct DiffusionTrainingConfig {
   TrainConfig train;
   DiffusionPreviewConfig preview;
   HeadConfig head;
+  // Warm start: a model directory (train_diffusion's run/model) whose weights, latent normalisation and
+  // vocabulary a new run starts from; modules the configured model adds keep their initialisation.
+  std::string init_from;
   std::string resolved_yaml;
 };
 
