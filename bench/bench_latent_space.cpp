@@ -33,6 +33,7 @@
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/generate.h"
+#include "haar/diffusion/scalings.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_config.h"
 #include "haar/models/latent_map.h"
@@ -149,9 +150,8 @@ struct TexelDenoiserImpl : torch::nn::Module {
   }
   // y [N, C], sigma [N]
   torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma) {
-    const torch::Tensor s2 = sigma.pow(2).unsqueeze(1), d2 = torch::full_like(s2, sigma_data * sigma_data);
-    const torch::Tensor c_skip = d2 / (s2 + d2), c_out = sigma.unsqueeze(1) * sigma_data / (s2 + d2).sqrt();
-    return c_skip * y + c_out * net->forward(torch::cat({y / (s2 + d2).sqrt(), texel_sigma_features(sigma)}, 1));
+    const EdmScalings k = edm_scalings(sigma.unsqueeze(1), sigma_data);
+    return k.skip * y + k.out * net->forward(torch::cat({k.in * y, texel_sigma_features(sigma)}, 1));
   }
 };
 TORCH_MODULE(TexelDenoiser);
@@ -180,7 +180,7 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
         for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(0.5e-3 * (1 + std::cos(M_PI * s / steps)));
         const torch::Tensor x0 = train.index_select(0, torch::randint(train.size(0), {kBatch}, torch::kLong));
         const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
-        const torch::Tensor c_out = sigma.unsqueeze(1) * kSigmaData / (sigma.pow(2).unsqueeze(1) + kSigmaData * kSigmaData).sqrt();
+        const torch::Tensor c_out = edm_scalings(sigma.unsqueeze(1), kSigmaData).out;
         const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma) - x0) / c_out).pow(2).mean();
         opt.zero_grad();
         loss.backward();
@@ -286,8 +286,10 @@ int main(int argc, char** argv) {
   int texel_steps = 3000;
   app.add_flag("--texel-mlp", texel_mlp,
                "After the principal spectrum, run only per-texel MLP denoisers trained on the references (use --hairstyles 1200 or more)");
-  app.add_option("--texel-widths", texel_widths, "Widths of those MLPs (three hidden layers each)")->capture_default_str();
-  app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->capture_default_str();
+  app.add_option("--texel-widths", texel_widths, "Widths of those MLPs (three hidden layers each)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->check(CLI::Range(1, 10000000))->capture_default_str();
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();

@@ -1,20 +1,20 @@
 #include "haar/diffusion/denoiser.h"
 
+#include "haar/diffusion/scalings.h"
+
 namespace haar {
+
+EdmScalings edm_scalings(const torch::Tensor& sigma, double sd) {
+  const torch::Tensor s2 = sigma.pow(2), d2 = torch::full_like(sigma, sd * sd);
+  return {d2 / (s2 + d2), sigma * sd / (s2 + d2).sqrt(), 1.0 / (s2 + d2).sqrt()};
+}
+
 namespace {
 
 // Per-sample scalings as [B, 1, 1, 1] tensors, so one formula serves a batch of different σ.
-struct Scalings {
-  torch::Tensor skip, out, in;
-};
-
-Scalings scalings(const torch::Tensor& sigma, double sd) {
-  const torch::Tensor s2 = sigma.pow(2), d2 = torch::full_like(sigma, sd * sd);
-  Scalings k;
-  k.skip = (d2 / (s2 + d2)).view({-1, 1, 1, 1});
-  k.out = (sigma * sd / (s2 + d2).sqrt()).view({-1, 1, 1, 1});
-  k.in = (1.0 / (s2 + d2).sqrt()).view({-1, 1, 1, 1});
-  return k;
+EdmScalings scalings(const torch::Tensor& sigma, double sd) {
+  const EdmScalings k = edm_scalings(sigma, sd);
+  return {k.skip.view({-1, 1, 1, 1}), k.out.view({-1, 1, 1, 1}), k.in.view({-1, 1, 1, 1})};
 }
 
 // edm::loss_weight for a batch of σ, on σ's device (no host round trip per step).
@@ -35,14 +35,14 @@ torch::Tensor loss_weights(const torch::Tensor& sigma, const DenoiserOptions& o)
 
 torch::Tensor denoise(UNetImpl& unet, const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
                       const torch::Tensor& context_mask, const DenoiserOptions& o) {
-  const Scalings k = scalings(sigma, o.sigma_data);
+  const EdmScalings k = scalings(sigma, o.sigma_data);
   return k.skip * x + k.out * unet.forward(k.in * x, sigma, context, context_mask);
 }
 
 torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
                             const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask,
                             const DenoiserOptions& o) {
-  const Scalings k = scalings(sigma, o.sigma_data);
+  const EdmScalings k = scalings(sigma, o.sigma_data);
   const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
   const torch::Tensor target = (x0 - k.skip * noised) / k.out;
   torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;

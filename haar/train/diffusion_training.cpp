@@ -143,7 +143,7 @@ TensorMap warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store)
     throw ConfigError(
         "init_from " + c.init_from +
         ": the source model's latents (normalise, guide_resolution) or text encoder differ from model:; a warm start may only add modules");
-  if (!same_tensors(read_safetensors(source.dir() / "vae.safetensors"), read_safetensors(store.vae_file())))
+  if (!same_tensors(named_state(*source.vae()), read_safetensors(store.vae_file())))
     throw ConfigError("init_from " + c.init_from + ": its VAE differs from " + store.vae_file() +
                       ", which encoded the latent store; encode the dataset with the source model's vae.safetensors");
   c.model.latents = s.latents;
