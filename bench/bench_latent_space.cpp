@@ -287,7 +287,7 @@ int main(int argc, char** argv) {
   app.add_flag("--texel-mlp", texel_mlp,
                "After the principal spectrum, run only per-texel MLP denoisers trained on the references (use --hairstyles 1200 or more)");
   app.add_option("--texel-widths", texel_widths, "Widths of those MLPs (three hidden layers each)")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 65536))
       ->capture_default_str();
   app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->check(CLI::Range(1, 10000000))->capture_default_str();
   return run_app(app, argc, argv, [&] {
