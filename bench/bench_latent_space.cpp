@@ -13,6 +13,8 @@
 //  7. with --texel-mlp: per-texel MLP denoisers, trained here on the references' texels, against the
 //     per-texel Gaussian one: how much noise a model of single strands can remove at small σ, and how
 //     references noised to σ and brought back by it decode;
+//  8. with --texel-conditional: such MLPs told each texel's position, length and texture class: what the
+//     texture class is worth to a denoiser that is not Gaussian, and whether per-texel generation follows it;
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
 // per-texel Gaussian surrogate of each texture class decodes.
@@ -135,63 +137,96 @@ void print_class_worth(const torch::Tensor& texels, const std::vector<std::int64
   }
 }
 
-// An unconditional denoiser of single texels with EDM's preconditioning: D = c_skip·y + c_out·F(c_in·y, σ).
+// A denoiser of single texels with EDM's preconditioning: D = c_skip·y + c_out·F(c_in·y, σ, c), where c
+// ([N, cond], optional) is what it is told about each texel besides its latent (position, classes).
 struct TexelDenoiserImpl : torch::nn::Module {
   torch::nn::Sequential net{nullptr};
   double sigma_data;
-  TexelDenoiserImpl(std::int64_t channels, int width, int depth, double sd) : sigma_data(sd) {
+  TexelDenoiserImpl(std::int64_t channels, std::int64_t cond, int width, int depth, double sd) : sigma_data(sd) {
     net = register_module("net", torch::nn::Sequential());
-    std::int64_t in = channels + kTexelSigmaFeatures;
+    std::int64_t in = channels + kTexelSigmaFeatures + cond;
     for (int i = 0; i < depth; ++i, in = width) {
       net->push_back(torch::nn::Linear(in, width));
       net->push_back(torch::nn::SiLU());
     }
     net->push_back(torch::nn::Linear(in, channels));
   }
-  // y [N, C], sigma [N]
-  torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma) {
+  // y [N, C], sigma [N], cond [N, K] or undefined
+  torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma, const torch::Tensor& cond = {}) {
     const EdmScalings k = edm_scalings(sigma.unsqueeze(1), sigma_data);
-    return k.skip * y + k.out * net->forward(torch::cat({k.in * y, texel_sigma_features(sigma)}, 1));
+    std::vector<torch::Tensor> in = {k.in * y, texel_sigma_features(sigma)};
+    if (cond.defined()) in.push_back(cond);
+    return k.skip * y + k.out * net->forward(torch::cat(in, 1));
   }
 };
 TORCH_MODULE(TexelDenoiser);
 
-// Trains one TexelDenoiser per width on the even maps' texels (ln σ uniform in [ln 0.01, ln 10], EDM's
-// uniform F-space weighting, Adam with a cosine decay), then scores it on the odd maps' texels against the
-// per-texel Gaussian (Wiener) denoiser, and decodes references noised to σ_start and brought back with
-// 12 Euler steps of it.
+constexpr double kTexelSigmaData = 0.5;
+
+// Trains a TexelDenoiser (three hidden layers) on rows of `train` [N, C]: ln σ uniform in [ln 0.01, ln 10],
+// EDM's uniform F-space weighting, Adam with a cosine decay, 4096 rows a step. `cond_of(rows)` gives the
+// conditioning of the drawn rows (cond_dim columns; not called when cond_dim is 0).
+TexelDenoiser train_texel_denoiser(const torch::Tensor& train, std::int64_t cond_dim,
+                                   const std::function<torch::Tensor(const torch::Tensor&)>& cond_of, int width, int steps, std::uint64_t seed,
+                                   const std::string& name) {
+  constexpr double kLo = 0.01, kHi = 10;
+  constexpr std::int64_t kBatch = 4096;
+  const torch::AutoGradMode grad(true);  // the callers measure without gradients
+  torch::manual_seed(seed);
+  TexelDenoiser d(train.size(1), cond_dim, width, 3, kTexelSigmaData);
+  torch::optim::Adam opt(d->parameters(), torch::optim::AdamOptions(1e-3));
+  Progress bar(name, steps);
+  for (int s = 0; s < steps; ++s) {
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(0.5e-3 * (1 + std::cos(M_PI * s / steps)));
+    const torch::Tensor rows = torch::randint(train.size(0), {kBatch}, torch::kLong);
+    const torch::Tensor x0 = train.index_select(0, rows);
+    const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
+    const torch::Tensor c_out = edm_scalings(sigma.unsqueeze(1), kTexelSigmaData).out;
+    const torch::Tensor cond = cond_dim > 0 ? cond_of(rows) : torch::Tensor();
+    const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma, cond) - x0) / c_out).pow(2).mean();
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    bar.tick();
+  }
+  bar.done();
+  d->eval();
+  return d;
+}
+
+// Euler steps of a TexelDenoiser from y at σ_start down to 0 (geometric σ to 0.002, then 0).
+torch::Tensor euler_texels(TexelDenoiser& d, torch::Tensor y, double sigma_start, int steps, const torch::Tensor& cond = {}) {
+  for (int i = 0; i < steps; ++i) {
+    const double s = sigma_start * std::pow(0.002 / sigma_start, i / (steps - 1.0)),
+                 next = i + 1 < steps ? sigma_start * std::pow(0.002 / sigma_start, (i + 1) / (steps - 1.0)) : 0.0;
+    y = y + (next - s) * (y - d->forward(y, torch::full({y.size(0)}, s), cond)) / s;
+  }
+  return y;
+}
+
+// Median of each group's values (NaN for an empty group).
+std::vector<double> group_medians(std::map<int, std::vector<float>>& groups, int n) {
+  std::vector<double> out;
+  for (int t = 0; t < n; ++t) {
+    auto& c = groups[t];
+    std::sort(c.begin(), c.end());
+    out.push_back(c.empty() ? std::nan("") : c[c.size() / 2]);
+  }
+  return out;
+}
+
+// Trains one unconditional TexelDenoiser per width on the even maps' texels, then scores it on the odd
+// maps' texels against the per-texel Gaussian (Wiener) denoiser, and decodes references noised to σ_start
+// and brought back with 12 Euler steps of it.
 void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const std::vector<std::optional<HairAttributes>>& labels,
                      const std::function<AttributeMeasurement(const torch::Tensor&)>& measure, const std::vector<int>& widths, int steps,
                      std::uint64_t seed) {
   const std::int64_t N = X.size(0), C = X.size(1), P = X.size(2);
   const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
   const torch::Tensor train = texels(X.slice(0, 0, N, 2)), held = texels(X.slice(0, 1, N, 2));
-  constexpr double kSigmaData = 0.5, kLo = 0.01, kHi = 10;
   constexpr std::int64_t kBatch = 4096;
   std::vector<TexelDenoiser> nets;
-  {
-    const torch::AutoGradMode grad(true);  // the caller measures without gradients
-    for (int w : widths) {
-      torch::manual_seed(seed);
-      TexelDenoiser d(C, w, 3, kSigmaData);
-      torch::optim::Adam opt(d->parameters(), torch::optim::AdamOptions(1e-3));
-      Progress bar("texel mlp " + std::to_string(w), steps);
-      for (int s = 0; s < steps; ++s) {
-        for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(0.5e-3 * (1 + std::cos(M_PI * s / steps)));
-        const torch::Tensor x0 = train.index_select(0, torch::randint(train.size(0), {kBatch}, torch::kLong));
-        const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
-        const torch::Tensor c_out = edm_scalings(sigma.unsqueeze(1), kSigmaData).out;
-        const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma) - x0) / c_out).pow(2).mean();
-        opt.zero_grad();
-        loss.backward();
-        opt.step();
-        bar.tick();
-      }
-      bar.done();
-      d->eval();
-      nets.push_back(d);
-    }
-  }
+  for (int w : widths) nets.push_back(train_texel_denoiser(train, 0, {}, w, steps, seed, "texel mlp " + std::to_string(w)));
   torch::NoGradGuard no_grad;
   const Spectrum g = principal(train);
   const torch::Tensor lambda = g.values.clamp_min(0);
@@ -215,14 +250,7 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
     if (labels[static_cast<std::size_t>(r)] && per_class[static_cast<int>(labels[static_cast<std::size_t>(r)]->texture)]++ < 4) rows.push_back(r);
   const torch::Tensor m = mask.to(torch::kFloat);
   const auto bring_back = [&](TexelDenoiser& d, const torch::Tensor& start, double sigma_start) {
-    constexpr int kSteps = 12;
-    torch::Tensor y = start.permute({1, 2, 0}).reshape({-1, C});
-    for (int i = 0; i < kSteps; ++i) {
-      const double s = sigma_start * std::pow(0.002 / sigma_start, i / (kSteps - 1.0)),
-                   next = i + 1 < kSteps ? sigma_start * std::pow(0.002 / sigma_start, (i + 1) / (kSteps - 1.0)) : 0.0;
-      y = y + (next - s) * (y - d->forward(y, torch::full({y.size(0)}, s))) / s;
-    }
-    return y.reshape({P, P, C}).permute({2, 0, 1}) * m;
+    return euler_texels(d, start.permute({1, 2, 0}).reshape({-1, C}), sigma_start, 12).reshape({P, P, C}).permute({2, 0, 1}) * m;
   };
   for (double sigma_start : {0.1, 0.5}) {
     std::printf(
@@ -246,16 +274,110 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
         curvature[static_cast<int>(want.texture)].push_back(a.curvature);
       }
       std::printf("%-10s %4d/%-3zu %7.3f", names[v].c_str(), kept, rows.size(), std::sqrt(sq / static_cast<double>(rows.size())));
-      for (int t = 0; t < 4; ++t) {
-        auto& c = curvature[t];
-        std::sort(c.begin(), c.end());
-        if (c.empty())
-          std::printf(" %9s", "-");
-        else
-          std::printf(" %9.1f", c[c.size() / 2]);
-      }
+      for (double c : group_medians(curvature, 4)) std::printf(" %9.1f", c);
       std::printf("\n");
     }
+  }
+}
+
+// What a per-texel denoiser gains from being told the texel's position, its hairstyle's length class and
+// its texture class (one-hot), trained as print_texel_mlp's: the RMS error of D per σ for each added
+// input, the worth of the texture class (1 − e²(with) / e²(without)), and per-texel generation from
+// σ = 10 (every texel independently, 24 Euler steps) for held-out references' positions and lengths with
+// each of the four textures requested: which texture the decoded guides measure.
+void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, const std::vector<std::optional<HairAttributes>>& labels,
+                             const std::function<AttributeMeasurement(const torch::Tensor&)>& measure, int width, int steps, std::uint64_t seed) {
+  const std::int64_t N = X.size(0), C = X.size(1), P = X.size(2), M = mask.sum().item<std::int64_t>();
+  const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
+  const torch::Tensor train = texels(X.slice(0, 0, N, 2)), held = texels(X.slice(0, 1, N, 2));
+  // Position: octave sines and cosines of the texel centre's u and v in [−1, 1], over the whole grid.
+  const torch::Tensor centre = (torch::arange(P, torch::kFloat) + 0.5) / P * 2 - 1;
+  std::vector<torch::Tensor> pf;
+  for (int f = 0; f < 4; ++f)
+    for (const torch::Tensor& c : {centre.view({P, 1}).expand({P, P}), centre.view({1, P}).expand({P, P})}) {
+      pf.push_back((c * (M_PI * std::pow(2.0, f))).sin());
+      pf.push_back((c * (M_PI * std::pow(2.0, f))).cos());
+    }
+  const torch::Tensor pos_grid = torch::stack(pf, -1).reshape({P * P, -1});  // [P·P, 16]
+  const torch::Tensor pos = pos_grid.index({mask.flatten()});                // [M, 16], texels(…)'s order
+  constexpr std::int64_t kLengths = 8, kTextures = 4;
+  const auto classes = [&](std::int64_t length, std::int64_t texture) {
+    torch::Tensor c = torch::zeros({kLengths + kTextures});
+    if (length >= 0) c[length] = 1;
+    if (texture >= 0) c[kLengths + texture] = 1;
+    return c;
+  };
+  std::vector<torch::Tensor> per_map;
+  for (const auto& a : labels)
+    per_map.push_back(a ? classes(static_cast<std::int64_t>(a->length), static_cast<std::int64_t>(a->texture))
+                        : torch::zeros({kLengths + kTextures}));
+  const torch::Tensor cls = torch::stack(per_map);  // [N, 12]
+  const torch::Tensor cls_train = cls.slice(0, 0, N, 2), cls_held = cls.slice(0, 1, N, 2);
+  const torch::Tensor full = torch::cat({pos.repeat({cls_train.size(0), 1}), cls_train.repeat_interleave(M, 0)}, 1);
+  struct Variant {
+    const char* name;
+    std::int64_t columns;  // the first columns of [position 16 | length 8 | texture 4]
+  };
+  const std::vector<Variant> variants = {{"position", 16}, {"+length", 16 + kLengths}, {"+texture", 16 + kLengths + kTextures}};
+  std::vector<TexelDenoiser> nets;
+  for (const Variant& v : variants) {
+    const torch::Tensor table = full.slice(1, 0, v.columns).contiguous();
+    nets.push_back(train_texel_denoiser(
+        train, v.columns, [&](const torch::Tensor& rows) { return table.index_select(0, rows); }, width, steps, seed,
+        std::string("texel mlp ") + v.name));
+  }
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(seed + 1);
+  const std::int64_t n = std::min<std::int64_t>(held.size(0), 200000);
+  const torch::Tensor x0 = held.slice(0, 0, n), noise = torch::randn_like(x0);
+  const torch::Tensor held_cond = torch::cat({pos.repeat({cls_held.size(0), 1}), cls_held.repeat_interleave(M, 0)}, 1).slice(0, 0, n);
+  std::printf("\nper-texel denoisers (width %d, %d steps) told more about each texel, on %lld held-out texels: RMS error of D\n", width, steps,
+              static_cast<long long>(n));
+  std::printf("%8s", "sigma");
+  for (const Variant& v : variants) std::printf(" %10s", v.name);
+  std::printf(" %15s\n", "texture worth");
+  for (double sigma : {0.1, 0.5, 1.0, 2.0, 4.0, 8.0}) {
+    const torch::Tensor y = x0 + sigma * noise;
+    std::vector<double> e;
+    for (std::size_t i = 0; i < nets.size(); ++i)
+      e.push_back((nets[i]->forward(y, torch::full({n}, sigma), held_cond.slice(1, 0, variants[i].columns)) - x0).pow(2).mean().item<double>());
+    std::printf("%8.1f", sigma);
+    for (double v : e) std::printf(" %10.4f", std::sqrt(v));
+    std::printf(" %14.2f%%\n", 100.0 * (1.0 - e[2] / e[1]));
+  }
+  // Held-out references, four per texture class: their lengths, each texture requested.
+  std::vector<std::int64_t> rows;
+  std::map<int, int> per_class;
+  for (std::int64_t r = 1; r < N; r += 2)
+    if (labels[static_cast<std::size_t>(r)] && per_class[static_cast<int>(labels[static_cast<std::size_t>(r)]->texture)]++ < 4) rows.push_back(r);
+  const torch::Tensor m = mask.to(torch::kFloat);
+  const auto generate = [&](TexelDenoiser& d, const torch::Tensor& cond, std::uint64_t s) {
+    torch::manual_seed(s);
+    const torch::Tensor y = euler_texels(d, 10.0 * torch::randn({P * P, C}), 10.0, 24, cond);
+    return y.reshape({P, P, C}).permute({2, 0, 1}) * m;
+  };
+  std::printf(
+      "\nper-texel generation from sigma 10 for %zu held-out references' positions and lengths: textures measured (straight / wavy / "
+      "curly / kinky), length class kept, median curvature (1/m)\n",
+      rows.size());
+  std::printf("%-10s %-10s %17s %7s %10s\n", "model", "requested", "measured", "length", "curvature");
+  for (int want = -1; want < kTextures; ++want) {
+    const bool told = want >= 0;
+    int counts[4] = {0, 0, 0, 0}, length_kept = 0;
+    std::vector<float> curvature;
+    for (std::int64_t r : rows) {
+      const HairAttributes& ref = *labels[static_cast<std::size_t>(r)];
+      const torch::Tensor c = torch::cat({pos_grid, classes(static_cast<std::int64_t>(ref.length), told ? want : -1).expand({P * P, -1})}, 1);
+      const torch::Tensor z = generate(nets[told ? 2 : 1], c.slice(1, 0, variants[told ? 2 : 1].columns), seed + 3 + static_cast<std::uint64_t>(r));
+      const AttributeMeasurement a = measure(z);
+      ++counts[static_cast<int>(a.attributes.texture)];
+      length_kept += a.attributes.length == ref.length;
+      curvature.push_back(a.curvature);
+    }
+    std::sort(curvature.begin(), curvature.end());
+    std::printf("%-10s %-10s %5d/%d/%d/%d %9d/%zu %10.1f\n", told ? "+texture" : "+length",
+                told ? to_string(static_cast<Texture>(want)).c_str() : "-", counts[0], counts[1], counts[2], counts[3], length_kept, rows.size(),
+                curvature[curvature.size() / 2]);
   }
 }
 
@@ -290,6 +412,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 65536))
       ->capture_default_str();
   app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->check(CLI::Range(1, 10000000))->capture_default_str();
+  bool texel_conditional = false;
+  app.add_flag("--texel-conditional", texel_conditional,
+               "After the principal spectrum, run only per-texel MLPs told the texel's position, length and texture class (width: the last "
+               "of --texel-widths): what the texture class is worth to them, and whether per-texel generation follows it");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();
@@ -347,6 +473,10 @@ int main(int argc, char** argv) {
       Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
       return measure_hair(st, head, landmarks);
     };
+    if (texel_conditional) {
+      print_texel_conditional(X, mask, labels, measure, texel_widths.back(), texel_steps, common.seed);
+      return 0;
+    }
     if (texel_mlp) {
       print_texel_mlp(X, mask, labels, measure, texel_widths, texel_steps, common.seed);
       return 0;

@@ -1,5 +1,7 @@
 // The U-Net: the reference layout's parameter counts and key names, shapes, masking and σ embedding.
 #include <catch2/catch.hpp>
+#include <functional>
+#include <utility>
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
@@ -16,6 +18,21 @@ namespace {
 using haar::testing::count_parameters;
 
 haar::UNetOptions tiny() { return haar::testing::tiny_unet_options(8, 16); }
+
+// 20 Adam steps of `params` towards a random target of `forward()`'s shape; the loss before and after.
+std::pair<double, double> fit_random_target(const std::vector<torch::Tensor>& params, torch::IntArrayRef shape,
+                                            const std::function<torch::Tensor()>& forward) {
+  torch::optim::Adam opt(params, 1e-2);
+  const torch::Tensor target = torch::randn(shape);
+  const auto loss = [&] { return (forward() - target).pow(2).mean(); };
+  const double before = loss().item<double>();
+  for (int i = 0; i < 20; ++i) {
+    opt.zero_grad();
+    loss().backward();
+    opt.step();
+  }
+  return {before, loss().item<double>()};
+}
 
 }  // namespace
 
@@ -194,16 +211,8 @@ TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the refer
     torch::NoGradGuard no_grad;
     CHECK((with->forward(x, sigma, ctx) - plain->forward(x, sigma, ctx)).abs().max().item<float>() < 1e-6f);
   }
-  torch::optim::Adam opt(with->texel_mlp->parameters(), 1e-2);
-  const torch::Tensor target = torch::randn({2, 8, 16, 16});
-  const auto loss = [&] { return (with->forward(x, sigma, ctx) - target).pow(2).mean(); };
-  const double before = loss().item<double>();
-  for (int i = 0; i < 20; ++i) {
-    opt.zero_grad();
-    loss().backward();
-    opt.step();
-  }
-  CHECK(loss().item<double>() < before);
+  const auto [before, after] = fit_random_target(with->texel_mlp->parameters(), {2, 8, 16, 16}, [&] { return with->forward(x, sigma, ctx); });
+  CHECK(after < before);
   torch::NoGradGuard no_grad;
   const torch::Tensor base = plain->forward(x, sigma, ctx), y = with->forward(x, sigma, ctx);
   CHECK((y - base).abs().max().item<float>() > 1e-3f);
@@ -226,6 +235,50 @@ TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the refer
   CHECK(haar::UNetOptions{}.texel_mlp_width == 0);  // the paper config keeps the reference's 859,866,624 parameters
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_depth: 0\n", "u.yaml")),
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_depth"));
+}
+
+TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a zero-initialised Linear", "[unet]") {
+  haar::UNetOptions o = tiny();
+  o.texel_mlp_width = 24;
+  o.texel_mlp_depth = 2;
+  torch::manual_seed(6);
+  haar::UNet mlp(o);
+  o.texel_mlp_text = true;
+  haar::UNet text(o);
+  REQUIRE(text->texel_text);
+  CHECK_FALSE(mlp->texel_text);
+  const auto params = text->named_parameters();
+  CHECK(params["texel_text.weight"].sizes() == torch::IntArrayRef({24, 16}));  // context_dim → the MLP's width
+  CHECK(count_parameters(*text) == count_parameters(*mlp) + 16 * 24 + 24);
+  CHECK(params["texel_text.weight"].abs().max().item<float>() == 0.f);
+
+  // Warm-started from the MLP without text (with a trained last layer), it starts where that model is.
+  for (auto& p : mlp->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  haar::restore_state_keeping_new(*text, haar::named_state(*mlp), "<mlp>");
+  const torch::Tensor x = torch::randn({2, 8, 16, 16}), sigma = torch::tensor({0.5f, 0.5f});
+  const torch::Tensor ctx = torch::randn({2, 5, 16}), other = torch::randn({2, 5, 16});
+  torch::Tensor mask = torch::ones({2, 5}, torch::kBool);
+  mask[1].slice(0, 3) = false;  // sample 1 has 3 real tokens
+  {
+    torch::NoGradGuard no_grad;
+    CHECK((text->forward(x, sigma, ctx, mask) - mlp->forward(x, sigma, ctx, mask)).abs().max().item<float>() < 1e-6f);
+  }
+  // Trained on its own, the path learns and makes the output depend on the prompt's pooled tokens only.
+  const auto [before, after] = fit_random_target(text->texel_text->parameters(), {2, 8, 16, 16}, [&] { return text->forward(x, sigma, ctx, mask); });
+  CHECK(after < before);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = text->forward(x, sigma, ctx, mask);
+  CHECK((y - text->forward(x, sigma, other, mask)).abs().max().item<float>() > 1e-4f);
+  torch::Tensor padded = ctx.clone();
+  padded[1].slice(0, 3).normal_();  // padding tokens do not count
+  CHECK((y - text->forward(x, sigma, padded, mask)).abs().max().item<float>() < 1e-5f);
+
+  CHECK(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\ntexel_mlp_text: true\n", "u.yaml")).texel_mlp_text);
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_text: true\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_text") && Catch::Contains("texel_mlp_width"));
 }
 
 TEST_CASE("restore_state_keeping_new copies a smaller model's tensors and refuses more than added modules", "[unet]") {

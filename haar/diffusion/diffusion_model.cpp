@@ -103,6 +103,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["norm_groups"] = m.unet.norm_groups;
   u["texel_mlp_width"] = m.unet.texel_mlp_width;
   u["texel_mlp_depth"] = m.unet.texel_mlp_depth;
+  u["texel_mlp_text"] = m.unet.texel_mlp_text;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;

@@ -170,6 +170,8 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.norm_groups = c.get_in_range("norm_groups", o.norm_groups, 1, 32);
   o.texel_mlp_width = c.get_in_range("texel_mlp_width", o.texel_mlp_width, 0, 16384);
   o.texel_mlp_depth = c.get_in_range("texel_mlp_depth", o.texel_mlp_depth, 1, 16);
+  o.texel_mlp_text = c.get("texel_mlp_text", o.texel_mlp_text);
+  if (o.texel_mlp_text && o.texel_mlp_width == 0) c.fail("texel_mlp_text", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
   if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
@@ -257,6 +259,10 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
     nn::Linear final(width, o.out_channels);
     zero_parameters(final);
     texel_mlp->push_back(final);
+    if (o.texel_mlp_text) {
+      texel_text = register_module("texel_text", nn::Linear(o.context_dim, o.texel_mlp_width));
+      zero_parameters(texel_text);
+    }
   }
 }
 
@@ -291,7 +297,11 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   const std::int64_t B = x.size(0), H = x.size(2), W = x.size(3);
   const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
   const torch::Tensor in = torch::cat({x.to(dtype), features.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
-  return f + texel_mlp->forward(in).to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
+  torch::Tensor t = texel_mlp->ptr(0)->as<nn::LinearImpl>()->forward(in);
+  if (texel_text)
+    t = (t.view({B, H * W, -1}) + texel_text->forward(pooled_context(context, context_mask).to(dtype)).unsqueeze(1)).view({B * H * W, -1});
+  for (auto layer = texel_mlp->begin() + 1; layer != texel_mlp->end(); ++layer) t = layer->forward(t);
+  return f + t.to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
 }
 
 void UNetImpl::set_precision(Precision p) {

@@ -42,6 +42,11 @@ struct UNetOptions {
   // 512-wide per-texel MLP alone removes most of the noise (docs/eval/report.md, "A per-texel MLP").
   int texel_mlp_width = 0;
   int texel_mlp_depth = 3;  // hidden layers
+  // Also add the masked mean of the text tokens, through a zero-initialised Linear `texel_text`, to the
+  // MLP's first hidden layer: each texel's MLP is then told the prompt directly, as a per-texel model
+  // conditioned on the texture class learns to generate that texture (docs/eval/report.md). Needs
+  // texel_mlp_width > 0.
+  bool texel_mlp_text = false;
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -80,6 +85,7 @@ class UNetImpl : public torch::nn::Module {
   EmbedSequential middle_block{nullptr};
   torch::nn::Sequential out{nullptr};
   torch::nn::Sequential texel_mlp{nullptr};  // only with options.texel_mlp_width > 0
+  torch::nn::Linear texel_text{nullptr};     // only with options.texel_mlp_text
 
  private:
   UNetOptions options_;
