@@ -164,16 +164,15 @@ TORCH_MODULE(TexelDenoiser);
 constexpr double kTexelSigmaData = 0.5;
 
 // Trains a TexelDenoiser (three hidden layers) on rows of `train` [N, C]: ln σ uniform in [ln 0.01, ln 10],
-// EDM's uniform F-space weighting, Adam with a cosine decay, 4096 rows a step. `cond_of(rows)` gives the
-// conditioning of the drawn rows (cond_dim columns; not called when cond_dim is 0).
-TexelDenoiser train_texel_denoiser(const torch::Tensor& train, std::int64_t cond_dim,
-                                   const std::function<torch::Tensor(const torch::Tensor&)>& cond_of, int width, int steps, std::uint64_t seed,
+// EDM's uniform F-space weighting, Adam with a cosine decay, 4096 rows a step. `cond` ([N, K], row by row
+// with `train`; undefined for none) is what the denoiser is told about each row.
+TexelDenoiser train_texel_denoiser(const torch::Tensor& train, const torch::Tensor& cond, int width, int steps, std::uint64_t seed,
                                    const std::string& name) {
   constexpr double kLo = 0.01, kHi = 10;
   constexpr std::int64_t kBatch = 4096;
   const torch::AutoGradMode grad(true);  // the callers measure without gradients
   torch::manual_seed(seed);
-  TexelDenoiser d(train.size(1), cond_dim, width, 3, kTexelSigmaData);
+  TexelDenoiser d(train.size(1), cond.defined() ? cond.size(1) : 0, width, 3, kTexelSigmaData);
   torch::optim::Adam opt(d->parameters(), torch::optim::AdamOptions(1e-3));
   Progress bar(name, steps);
   for (int s = 0; s < steps; ++s) {
@@ -182,8 +181,8 @@ TexelDenoiser train_texel_denoiser(const torch::Tensor& train, std::int64_t cond
     const torch::Tensor x0 = train.index_select(0, rows);
     const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
     const torch::Tensor c_out = edm_scalings(sigma.unsqueeze(1), kTexelSigmaData).out;
-    const torch::Tensor cond = cond_dim > 0 ? cond_of(rows) : torch::Tensor();
-    const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma, cond) - x0) / c_out).pow(2).mean();
+    const torch::Tensor c = cond.defined() ? cond.index_select(0, rows) : torch::Tensor();
+    const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma, c) - x0) / c_out).pow(2).mean();
     opt.zero_grad();
     loss.backward();
     opt.step();
@@ -215,6 +214,15 @@ std::vector<double> group_medians(std::map<int, std::vector<float>>& groups, int
   return out;
 }
 
+// Held-out (odd) rows of the reference maps, the first four of each texture class.
+std::vector<std::int64_t> held_out_per_texture(const std::vector<std::optional<HairAttributes>>& labels) {
+  std::vector<std::int64_t> rows;
+  std::map<int, int> per_class;
+  for (std::size_t r = 1; r < labels.size(); r += 2)
+    if (labels[r] && per_class[static_cast<int>(labels[r]->texture)]++ < 4) rows.push_back(static_cast<std::int64_t>(r));
+  return rows;
+}
+
 // Trains one unconditional TexelDenoiser per width on the even maps' texels, then scores it on the odd
 // maps' texels against the per-texel Gaussian (Wiener) denoiser, and decodes references noised to σ_start
 // and brought back with 12 Euler steps of it.
@@ -226,7 +234,7 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
   const torch::Tensor train = texels(X.slice(0, 0, N, 2)), held = texels(X.slice(0, 1, N, 2));
   constexpr std::int64_t kBatch = 4096;
   std::vector<TexelDenoiser> nets;
-  for (int w : widths) nets.push_back(train_texel_denoiser(train, 0, {}, w, steps, seed, "texel mlp " + std::to_string(w)));
+  for (int w : widths) nets.push_back(train_texel_denoiser(train, {}, w, steps, seed, "texel mlp " + std::to_string(w)));
   torch::NoGradGuard no_grad;
   const Spectrum g = principal(train);
   const torch::Tensor lambda = g.values.clamp_min(0);
@@ -244,10 +252,7 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
     for (auto& d : nets) std::printf(" %13.4f", (d->forward(y, torch::full({y.size(0)}, sigma)) - x0).pow(2).mean().sqrt().item<double>());
     std::printf("\n");
   }
-  std::vector<std::int64_t> rows;  // held-out maps, four per texture class
-  std::map<int, int> per_class;
-  for (std::int64_t r = 1; r < N; r += 2)
-    if (labels[static_cast<std::size_t>(r)] && per_class[static_cast<int>(labels[static_cast<std::size_t>(r)]->texture)]++ < 4) rows.push_back(r);
+  const std::vector<std::int64_t> rows = held_out_per_texture(labels);
   const torch::Tensor m = mask.to(torch::kFloat);
   const auto bring_back = [&](TexelDenoiser& d, const torch::Tensor& start, double sigma_start) {
     return euler_texels(d, start.permute({1, 2, 0}).reshape({-1, C}), sigma_start, 12).reshape({P, P, C}).permute({2, 0, 1}) * m;
@@ -321,10 +326,7 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
   const std::vector<Variant> variants = {{"position", 16}, {"+length", 16 + kLengths}, {"+texture", 16 + kLengths + kTextures}};
   std::vector<TexelDenoiser> nets;
   for (const Variant& v : variants) {
-    const torch::Tensor table = full.slice(1, 0, v.columns).contiguous();
-    nets.push_back(train_texel_denoiser(
-        train, v.columns, [&](const torch::Tensor& rows) { return table.index_select(0, rows); }, width, steps, seed,
-        std::string("texel mlp ") + v.name));
+    nets.push_back(train_texel_denoiser(train, full.slice(1, 0, v.columns).contiguous(), width, steps, seed, std::string("texel mlp ") + v.name));
   }
   torch::NoGradGuard no_grad;
   torch::manual_seed(seed + 1);
@@ -346,10 +348,7 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
     std::printf(" %14.2f%%\n", 100.0 * (1.0 - e[2] / e[1]));
   }
   // Held-out references, four per texture class: their lengths, each texture requested.
-  std::vector<std::int64_t> rows;
-  std::map<int, int> per_class;
-  for (std::int64_t r = 1; r < N; r += 2)
-    if (labels[static_cast<std::size_t>(r)] && per_class[static_cast<int>(labels[static_cast<std::size_t>(r)]->texture)]++ < 4) rows.push_back(r);
+  const std::vector<std::int64_t> rows = held_out_per_texture(labels);
   const torch::Tensor m = mask.to(torch::kFloat);
   const auto generate = [&](TexelDenoiser& d, const torch::Tensor& cond, std::uint64_t s) {
     torch::manual_seed(s);
