@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   app.add_option("--per-prompt", o.per_prompt, "Samples per prompt (K)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--strands", o.dense_strands, "Dense strands per generated hairstyle")->capture_default_str()->check(CLI::Range(100, 262144));
   app.add_option("--steps", o.sampling.steps, "Sampling steps")->capture_default_str()->check(CLI::Range(1, 1000));
-  app.add_option("--cfg", o.sampling.cfg_scale, "Guidance scale")->capture_default_str();
+  CLI::Option* cfg_opt = add_cfg_option(app, o.sampling.cfg_scale);
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
   add_precision_option(app, precision);
@@ -59,6 +59,10 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
+    if (!cfg_opt->count()) {
+      o.sampling.cfg_scale = model.cfg_scale();
+      spdlog::info("CFG {} (the model's sampling.cfg_scale)", o.sampling.cfg_scale);
+    }
     o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());

@@ -47,14 +47,14 @@ int main(int argc, char** argv) {
   std::string prompt_file, model_dir = (data_dir() / "models" / "default").string(), out = "out/samples", condition;
   std::string formats = "data,ply,png", sampler = "euler_a", upsample = "mixed", sheet;
   int n = 1, steps = 50, states = 5, resolution = 0, batch = 8, candidates = 1;
-  double cfg = 1.5;
+  double cfg = 0;
   bool no_collide = false;
   std::int64_t strands = 100000;
   app.add_option("--prompt,-p", prompts, "Text prompt(s), e.g. \"long wavy hair with curtain bangs\"");
   app.add_option("--prompts", prompt_file, "File with one prompt per line");
   app.add_option("--model", model_dir, "Model directory (train_diffusion's run/model)")->capture_default_str();
   auto* n_opt = app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
-  app.add_option("--cfg", cfg, "Classifier-free guidance scale (1 = conditional, 0 = unconditional)")->capture_default_str();
+  CLI::Option* cfg_opt = add_cfg_option(app, cfg);
   app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
@@ -112,6 +112,10 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
+    if (!cfg_opt->count()) {
+      cfg = model.cfg_scale();
+      spdlog::info("CFG {} (the model's sampling.cfg_scale)", cfg);
+    }
     const Head head = load_configured_head(HeadConfig{});
     const int P = model.config().guide_resolution;
     const ScalpMap guides = guide_scalp(head, P);
@@ -180,6 +184,7 @@ int main(int argc, char** argv) {
       const auto files = write_hairstyle_files(fs::path(out) / name, h.dense, h.guides, h.map, head, fmts,
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
+                                                {"cfg", fmt::format("{}", g.cfg_scale)},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
                                                 {"classifier_scale", fmt::format("{}", g.guidance.scale)},
                                                 {"texture_guidance", fmt::format("{}", g.texture.scale)}});

@@ -3,7 +3,9 @@
 #   1. 2,000 procedural hairstyles, seed 1                     scripts/make_dataset.sh      ~13 min
 #   2. the cpu strand VAE and the dataset's latent maps (T=64)  scripts/train_vae_cpu.sh     ~50 min
 #   3. the cpu diffusion model, 10,000 steps                    scripts/train_diffusion_cpu.sh ~200 min
-#   4. copy the model directory and evaluate it                 haar_eval → docs/eval/
+#   4. + a 512-wide per-texel MLP, 2,000 steps                  configs/diffusion/cpu_texel.yaml   ~62 min
+#   5. + the pooled prompt into that MLP, 1,500 steps           configs/diffusion/cpu_texture.yaml ~54 min
+#   6. copy the model directory and evaluate it                 haar_eval → docs/eval/
 # Each step resumes or skips what is already there. Times are for a 2-core CPU.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,7 +13,15 @@ scripts/build.sh >/dev/null
 [ -f out/data/synth_train.h5 ] || scripts/make_dataset.sh
 [ -f out/data/synth_train.latents.h5 ] || scripts/train_vae_cpu.sh
 scripts/train_diffusion_cpu.sh --steps 10000
+# Stages 4 and 5 warm-start from the previous stage's model directory (their init_from).
+stage() {
+  local resume=()
+  if [ -d "$2/checkpoints" ]; then resume=(--resume); fi
+  OMP_WAIT_POLICY=passive build/train_diffusion --config "$1" --out "$2" "${resume[@]}"
+}
+stage configs/diffusion/cpu_texel.yaml runs/diffusion_texel
+stage configs/diffusion/cpu_texture.yaml runs/diffusion_texel_text
 mkdir -p data/models/default
-cp runs/diffusion_cpu/model/* data/models/default/
+cp runs/diffusion_texel_text/model/* data/models/default/
 build/haar_eval --model data/models/default --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt -o docs/eval
 echo "default model: data/models/default  ·  report: docs/eval/report.md"

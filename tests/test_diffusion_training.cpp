@@ -54,15 +54,18 @@ struct TinyRun {
     const haar::ScalpMap scalp = haar::load_or_build_scalp_map(head.scalp, 16, haar::head_fingerprint(head), dir / "cache");
     haar::encode_dataset(d, scalp, *vae, dir / "vae.safetensors", {}, torch::kCPU);
     haar::ConfigReader root = haar::ConfigReader::from_string(
-        "data: {dataset: " + data.string() + ", batch_size: 4}\n"
-        "model:\n"
-        "  unet: {in_channels: 16, out_channels: 16, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2],"
-        " num_heads: 2, context_dim: 32}\n"
-        "  text: {width: 32, layers: 1, heads: 2, max_length: 40}\n"
-        "  latents: {guide_resolution: 8}\n"
-        "train: {steps: " + std::to_string(steps) + ", lr: 1.0e-3, log_every: 2, checkpoint_every: 4, validate_every: 4,"
-        " preview_every: 8, lr_schedule: {warmup: 0.5}}\n"
-        "preview: {prompts: [long hair, short hair], steps: 3}\n",
+        "data: {dataset: " + data.string() +
+            ", batch_size: 4}\n"
+            "model:\n"
+            "  unet: {in_channels: 16, out_channels: 16, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2],"
+            " num_heads: 2, context_dim: 32}\n"
+            "  text: {width: 32, layers: 1, heads: 2, max_length: 40}\n"
+            "  latents: {guide_resolution: 8}\n"
+            "train: {steps: " +
+            std::to_string(steps) +
+            ", lr: 1.0e-3, log_every: 2, checkpoint_every: 4, validate_every: 4,"
+            " preview_every: 8, lr_schedule: {warmup: 0.5}}\n"
+            "preview: {prompts: [long hair, short hair], steps: 3, cfg_scale: 2.5}\n",
         "tiny_diffusion.yaml");
     config = haar::read_diffusion_training_config(root);
   }
@@ -117,6 +120,7 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   haar::DiffusionModel model(t.run / "model", torch::kCPU);
   CHECK(model.config().latent_scale > 0);
   CHECK(model.config().guide_resolution == 8);
+  CHECK(model.cfg_scale() == 2.5);  // the previews' guidance, stored with the model
   CHECK_THROWS_AS(model.encode({"  "}), haar::ConfigError);
   const haar::TextCondition c = model.encode({"long wavy hair", "short hair"});
   CHECK(c.context.size(0) == 2);
@@ -172,6 +176,17 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(torch::equal(back.mask, map.mask));
   CHECK_THROWS_AS(haar::read_latent_file(t.dir / "out" / "s0.ply"), haar::IoError);
   CHECK_THROWS_AS(haar::DiffusionModel(t.dir / "nope", torch::kCPU), haar::IoError);
+
+  // model.yaml's sampling section: absent (directories written before it) means the reference's 1.5;
+  // a mistyped key is refused by name.
+  const fs::path yaml = t.run / "model" / "model.yaml";
+  const std::string text = haar::testing::read_text(yaml);
+  const std::size_t at = text.find("sampling:");
+  REQUIRE(at != std::string::npos);
+  haar::testing::write_text(yaml, text.substr(0, at));
+  CHECK(haar::DiffusionModel(t.run / "model", torch::kCPU).cfg_scale() == 1.5);
+  haar::testing::write_text(yaml, text.substr(0, at) + "sampling:\n  cfg_scal: 4\n");
+  CHECK_THROWS_WITH(haar::DiffusionModel(t.run / "model", torch::kCPU), Catch::Contains("cfg_scal"));
 }
 
 TEST_CASE("best_candidate keeps the first candidate that satisfies most of what the prompt states", "[diffusion][best_of]") {

@@ -1,6 +1,7 @@
-# Stage 2 of the texture-following cpu model (docs/eval/report.md, "The prompt into each texel's MLP"): the
-# shipped cpu model (configs/diffusion/cpu.yaml, 10,000 steps) warm-started with a 512-wide per-texel MLP,
-# 2,000 steps (~62 min on 2 cores). Then configs/diffusion/cpu_texture.yaml. Every key: docs/config.md#diffusion
+# Stage 2 of the default cpu model (scripts/make_default_model.sh; docs/eval/report.md, "The prompt into each
+# texel's MLP"): stage 1, the cpu preset resumed to 10,000 steps (scripts/train_diffusion_cpu.sh --steps 10000,
+# runs/diffusion_cpu/model), warm-started with a 512-wide per-texel MLP, 2,000 steps (~62 min on 2 cores).
+# Then configs/diffusion/cpu_texture.yaml. Every key: docs/config.md#diffusion
 #   build/train_diffusion --config configs/diffusion/cpu_texel.yaml --out runs/diffusion_texel
 data:
   dataset: out/data/synth_train.h5    # latents from out/data/synth_train.latents.h5 (haar_data encode)
@@ -80,4 +81,4 @@ head:
   obj: ""
   scalp_resolution: 64
   cache_dir: ""
-init_from: data/models/default
+init_from: runs/diffusion_cpu/model

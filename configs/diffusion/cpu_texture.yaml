@@ -1,6 +1,7 @@
-# Stage 3 of the texture-following cpu model (docs/eval/report.md, "The prompt into each texel's MLP"): stage 2
-# (configs/diffusion/cpu_texel.yaml) warm-started with the pooled prompt fed to its per-texel MLP, 1,500 steps
-# (~54 min on 2 cores). Every key: docs/config.md#diffusion
+# Stage 3, the last, of the default cpu model (scripts/make_default_model.sh; docs/eval/report.md, "The prompt
+# into each texel's MLP"): stage 2 (configs/diffusion/cpu_texel.yaml) warm-started with the pooled prompt fed to
+# its per-texel MLP, 1,500 steps (~54 min on 2 cores). Its previews, and the model's own guidance scale, are at
+# CFG 4, where texture follows best (measured in the report). Every key: docs/config.md#diffusion
 #   build/train_diffusion --config configs/diffusion/cpu_texture.yaml --out runs/diffusion_texel_text
 data:
   dataset: out/data/synth_train.h5    # latents from out/data/synth_train.latents.h5 (haar_data encode)
@@ -76,7 +77,7 @@ train:
 preview:
   prompts: ["short straight hair", "long straight hair", "long curly hair", "medium wavy hair with bangs"]
   steps: 25
-  cfg_scale: 1.5
+  cfg_scale: 4.0                      # also the model's sampling.cfg_scale (haar_sample, haar_eval)
 head:
   obj: ""
   scalp_resolution: 64

@@ -36,6 +36,14 @@ void add_precision_option(CLI::App& app, std::string& precision) {
       ->capture_default_str();
 }
 
+CLI::Option* add_cfg_option(CLI::App& app, double& cfg) {
+  return app
+      .add_option("--cfg", cfg,
+                  "Classifier-free guidance scale (1 = conditional, 0 = unconditional); default: the model's own, model.yaml "
+                  "sampling.cfg_scale (1.5 where it has none)")
+      ->default_str("");
+}
+
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.option_defaults()->always_capture_default();
   app.add_option("--device", o.device, "Compute device: auto|cpu|cuda")->capture_default_str();

@@ -30,6 +30,9 @@ void add_training_options(CLI::App& app, TrainingFlags& flags, const std::string
                           const std::string& data_help);
 // --precision fp32|bf16 of the tools that run the U-Net (unet.h Precision).
 void add_precision_option(CLI::App& app, std::string& precision);
+// --cfg of the tools that sample. Not given (count() == 0), it means the model's own scale
+// (DiffusionModel::cfg_scale), so the help shows no number.
+CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);

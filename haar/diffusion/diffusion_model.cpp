@@ -161,6 +161,9 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
     throw IoError(dir.string() + ": not a haar diffusion model directory (no model.yaml); train one with train_diffusion");
   ConfigReader root = ConfigReader::from_file(yaml);
   config_ = read_diffusion_model_config(root.section("model", true));
+  ConfigReader sampling = root.section("sampling");
+  cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
+  sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {
     const fs::path file = dir / "latents.safetensors";
@@ -211,7 +214,7 @@ TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
 }
 
 void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema, const fs::path& vae_file,
-                          const fs::path& vocab_file) {
+                          const fs::path& vocab_file, double cfg_scale) {
   fs::create_directories(dir);
   write_safetensors(dir / "diffusion.safetensors", named_state(ema), {{"haar.kind", "diffusion"}});
   if (c.normalization == LatentNormalization::Whiten) c.latents.save(dir / "latents.safetensors");
@@ -230,6 +233,7 @@ void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, Ha
     out << "# haar diffusion model (written by train_diffusion). Keys: docs/config.md#diffusion\nmodel:\n";
     std::istringstream body(diffusion_model_yaml(stored));
     for (std::string line; std::getline(body, line);) out << "  " << line << '\n';
+    out << "sampling:\n  cfg_scale: " << YAML::Node(cfg_scale).as<std::string>() << '\n';
   }, false);
 }
 

@@ -2,7 +2,8 @@
 // The text-conditioned latent diffusion model as a unit: the U-Net (with EDM preconditioning), the text
 // source, the latent normalisation and the strand VAE whose latent space it works in. A model directory
 // (what train_diffusion writes and haar_sample/haar_edit/haar_eval read) holds
-//   model.yaml              the `model:` section it was trained with, plus latents.scale
+//   model.yaml              the `model:` section it was trained with, plus latents.scale, and
+//                           `sampling.cfg_scale`, the guidance it is meant to be sampled with
 //   latents.safetensors     the raw ↔ normalised latent map (latent_normalizer.h)
 //   diffusion.safetensors   EMA weights of the U-Net ("unet.…") and of the text transformer ("text.…")
 //   vae.safetensors         the strand VAE
@@ -92,6 +93,10 @@ class DiffusionModel {
     vae_->set_decoder_precision(p);
   }
 
+  // The guidance scale the model is meant to be sampled with (model.yaml `sampling.cfg_scale`; 1.5,
+  // the reference's, for directories written before the key existed).
+  double cfg_scale() const { return cfg_scale_; }
+
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
   std::int64_t context_dim() const { return config_.unet.context_dim; }
@@ -99,6 +104,7 @@ class DiffusionModel {
  private:
   std::filesystem::path dir_;
   DiffusionModelConfig config_;
+  double cfg_scale_ = 1.5;
   torch::Device device_;
   HaarDiffusion net_{nullptr};
   StrandVAE vae_{nullptr};
@@ -112,8 +118,8 @@ TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPiece
                                       const std::vector<std::string>& prompts, torch::Device device);
 
 // Writes a model directory atomically enough for readers: each file is replaced atomically; model.yaml
-// last, so a directory with model.yaml is complete.
+// last, so a directory with model.yaml is complete. cfg_scale is stored as the model's guidance scale.
 void save_diffusion_model(const std::filesystem::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema,
-                          const std::filesystem::path& vae_file, const std::filesystem::path& vocab_file);
+                          const std::filesystem::path& vae_file, const std::filesystem::path& vocab_file, double cfg_scale);
 
 }  // namespace haar

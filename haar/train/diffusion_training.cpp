@@ -346,7 +346,8 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     return terms;
   });
   if (!finished) return false;
-  save_diffusion_model(run_dir / "model", c.model, *ema, store.vae_file(), vocab);
+  // The guidance the previews were judged at is the one the model is meant to be sampled with.
+  save_diffusion_model(run_dir / "model", c.model, *ema, store.vae_file(), vocab, c.preview.cfg_scale);
   spdlog::info("model {}", (run_dir / "model").string());
   return true;
 }

@@ -12,6 +12,10 @@ model:
     context_dim: 128
     sigma_embedding: raw
     pooled_context: false
+    norm_groups: 32
+    texel_mlp_width: 512
+    texel_mlp_depth: 3
+    texel_mlp_text: true
   text:
     encoder: transformer
     vocab: vocab.txt
@@ -19,6 +23,7 @@ model:
     layers: 3
     heads: 4
     max_length: 48
+    frozen: false
     embeddings: ""
     module: ""
   denoiser:
@@ -30,3 +35,5 @@ model:
     normalise: whiten
     scale: 0.26051247549409934
     whiten_floor: 0.0001
+sampling:
+  cfg_scale: 4
