@@ -59,10 +59,7 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
-    if (!cfg_opt->count()) {
-      o.sampling.cfg_scale = model.cfg_scale();
-      spdlog::info("CFG {} (the model's sampling.cfg_scale)", o.sampling.cfg_scale);
-    }
+    o.sampling.cfg_scale = resolve_cfg(*cfg_opt, o.sampling.cfg_scale, model.cfg_scale());
     o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());

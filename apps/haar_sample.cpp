@@ -112,10 +112,7 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
-    if (!cfg_opt->count()) {
-      cfg = model.cfg_scale();
-      spdlog::info("CFG {} (the model's sampling.cfg_scale)", cfg);
-    }
+    cfg = resolve_cfg(*cfg_opt, cfg, model.cfg_scale());
     const Head head = load_configured_head(HeadConfig{});
     const int P = model.config().guide_resolution;
     const ScalpMap guides = guide_scalp(head, P);

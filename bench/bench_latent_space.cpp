@@ -317,8 +317,11 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
     per_map.push_back(a ? classes(static_cast<std::int64_t>(a->length), static_cast<std::int64_t>(a->texture))
                         : torch::zeros({kLengths + kTextures}));
   const torch::Tensor cls = torch::stack(per_map);  // [N, 12]
-  const torch::Tensor cls_train = cls.slice(0, 0, N, 2), cls_held = cls.slice(0, 1, N, 2);
-  const torch::Tensor full = torch::cat({pos.repeat({cls_train.size(0), 1}), cls_train.repeat_interleave(M, 0)}, 1);
+  // Per texel of the given maps (texels(…)'s order): [position | its map's classes].
+  const auto told = [&](const torch::Tensor& map_classes) {
+    return torch::cat({pos.repeat({map_classes.size(0), 1}), map_classes.repeat_interleave(M, 0)}, 1);
+  };
+  const torch::Tensor full = told(cls.slice(0, 0, N, 2));
   struct Variant {
     const char* name;
     std::int64_t columns;  // the first columns of [position 16 | length 8 | texture 4]
@@ -332,7 +335,7 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
   torch::manual_seed(seed + 1);
   const std::int64_t n = std::min<std::int64_t>(held.size(0), 200000);
   const torch::Tensor x0 = held.slice(0, 0, n), noise = torch::randn_like(x0);
-  const torch::Tensor held_cond = torch::cat({pos.repeat({cls_held.size(0), 1}), cls_held.repeat_interleave(M, 0)}, 1).slice(0, 0, n);
+  const torch::Tensor held_cond = told(cls.slice(0, 1, N, 2)).slice(0, 0, n);
   std::printf("\nper-texel denoisers (width %d, %d steps) told more about each texel, on %lld held-out texels: RMS error of D\n", width, steps,
               static_cast<long long>(n));
   std::printf("%8s", "sigma");

@@ -14,13 +14,8 @@ scripts/build.sh >/dev/null
 [ -f out/data/synth_train.latents.h5 ] || scripts/train_vae_cpu.sh
 scripts/train_diffusion_cpu.sh --steps 10000
 # Stages 4 and 5 warm-start from the previous stage's model directory (their init_from).
-stage() {
-  local resume=()
-  if [ -d "$2/checkpoints" ]; then resume=(--resume); fi
-  OMP_WAIT_POLICY=passive build/train_diffusion --config "$1" --out "$2" "${resume[@]}"
-}
-stage configs/diffusion/cpu_texel.yaml runs/diffusion_texel
-stage configs/diffusion/cpu_texture.yaml runs/diffusion_texel_text
+HAAR_CONFIG=configs/diffusion/cpu_texel.yaml HAAR_RUN=runs/diffusion_texel scripts/train_diffusion_cpu.sh
+HAAR_CONFIG=configs/diffusion/cpu_texture.yaml HAAR_RUN=runs/diffusion_texel_text scripts/train_diffusion_cpu.sh
 mkdir -p data/models/default
 cp runs/diffusion_texel_text/model/* data/models/default/
 build/haar_eval --model data/models/default --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt -o docs/eval

@@ -44,6 +44,12 @@ CLI::Option* add_cfg_option(CLI::App& app, double& cfg) {
       ->default_str("");
 }
 
+double resolve_cfg(const CLI::Option& flag, double given, double model_scale) {
+  if (flag.count()) return given;
+  spdlog::info("CFG {} (the model's sampling.cfg_scale)", model_scale);
+  return model_scale;
+}
+
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.option_defaults()->always_capture_default();
   app.add_option("--device", o.device, "Compute device: auto|cpu|cuda")->capture_default_str();

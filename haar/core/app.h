@@ -33,6 +33,8 @@ void add_precision_option(CLI::App& app, std::string& precision);
 // --cfg of the tools that sample. Not given (count() == 0), it means the model's own scale
 // (DiffusionModel::cfg_scale), so the help shows no number.
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
+// The scale to sample with: the flag's value where given, else the model's (logged as such).
+double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);

@@ -279,7 +279,9 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
   torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
   const torch::Tensor ctx = context.to(dtype);
-  if (label_emb) emb = emb + label_emb->forward(pooled_context(context, context_mask).to(dtype));
+  // One pooled prompt for both paths that take it (the σ embedding and the per-texel MLP).
+  const torch::Tensor pooled = label_emb || texel_text ? pooled_context(context, context_mask).to(dtype) : torch::Tensor();
+  if (label_emb) emb = emb + label_emb->forward(pooled);
   std::vector<torch::Tensor> skips;
   torch::Tensor h = x.to(torch::kFloat);
   for (auto& block : *input_blocks) {
@@ -298,8 +300,7 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
   const torch::Tensor in = torch::cat({x.to(dtype), features.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
   torch::Tensor t = texel_mlp->ptr(0)->as<nn::LinearImpl>()->forward(in);
-  if (texel_text)
-    t = (t.view({B, H * W, -1}) + texel_text->forward(pooled_context(context, context_mask).to(dtype)).unsqueeze(1)).view({B * H * W, -1});
+  if (texel_text) t = (t.view({B, H * W, -1}) + texel_text->forward(pooled).unsqueeze(1)).view({B * H * W, -1});
   for (auto layer = texel_mlp->begin() + 1; layer != texel_mlp->end(); ++layer) t = layer->forward(t);
   return f + t.to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
 }
