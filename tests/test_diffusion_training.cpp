@@ -512,6 +512,21 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
   CHECK(j["distribution"]["latent"]["generated"].get<int>() == 2);
   CHECK(j["distribution"]["latent"]["reference"].get<int>() == 2);
   CHECK(j["faithfulness"]["samples"].size() == 6);  // (2 held-out + 1 user prompt) × 2
+  // The ceiling scores each held-out phrasing once, on the reference it describes.
+  const auto& heldout = j["faithfulness"]["heldout_phrasings"]["counts"];
+  for (const char* side : {"stored", "decoded"}) {
+    const auto& c = j["faithfulness"]["heldout_ceiling"][side];
+    CHECK(c["counts"]["length"].get<int>() * o.per_prompt == heldout["length"].get<int>());
+    CHECK(c["counts"]["texture"].get<int>() * o.per_prompt == heldout["texture"].get<int>());
+  }
+  // Asked × measured texture: the user prompt's two "curly" samples are in the curly row.
+  int curly_row = 0, all_cells = 0;
+  for (const auto& [asked, row] : j["faithfulness"]["confusion"]["texture"].items())
+    for (const auto& [measured, n] : row.items()) all_cells += n.get<int>(), curly_row += asked == "curly" ? n.get<int>() : 0;
+  CHECK(curly_row >= 2);
+  CHECK(all_cells <= 6);
+  // The synthetic references measure the length class they were grown with.
+  CHECK(j["faithfulness"]["heldout_ceiling"]["stored"]["length_exact"].get<double>() == 1.0);
   CHECK(s.nna_latent >= 0.0);
   CHECK(s.nna_latent <= 1.0);
   CHECK(s.penetration >= 0.0);

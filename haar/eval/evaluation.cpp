@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -93,6 +94,45 @@ struct Tally {
   }
 };
 
+// Asked × measured counts of one attribute, over the scored prompts that name exactly one of its values:
+// which way the misses go (e.g. bangs measured whatever the prompt says).
+template <class E>
+class Confusion {
+ public:
+  explicit Confusion(const std::vector<E>& values) : values_(values), counts_(values.size(), std::vector<int>(values.size(), 0)) {}
+  void add(std::uint32_t said, E got) {
+    for (std::size_t a = 0; a < values_.size(); ++a)
+      if (said == value_bit(values_[a])) ++counts_[a][index(got)];
+  }
+  nlohmann::json json() const {
+    nlohmann::json j = nlohmann::json::object();
+    for (std::size_t a = 0; a < values_.size(); ++a)
+      for (std::size_t m = 0; m < values_.size(); ++m)
+        if (counts_[a][m]) j[to_string(values_[a])][to_string(values_[m])] = counts_[a][m];
+    return j;
+  }
+  // A markdown table: a row per asked value that some prompt named, a column per measured value.
+  std::string markdown(const std::string& attribute) const {
+    std::string out = "| " + attribute + ": asked ↓, measured → |";
+    for (E v : values_) out += " " + to_string(v) + " |";
+    out += "\n| ---";
+    for (std::size_t m = 0; m < values_.size(); ++m) out += " | ---";
+    out += " |\n";
+    for (std::size_t a = 0; a < values_.size(); ++a) {
+      if (std::all_of(counts_[a].begin(), counts_[a].end(), [](int c) { return c == 0; })) continue;
+      out += "| " + to_string(values_[a]) + " |";
+      for (std::size_t m = 0; m < values_.size(); ++m) out += fmt::format(a == m ? " **{}** |" : " {} |", counts_[a][m]);
+      out += "\n";
+    }
+    return out;
+  }
+
+ private:
+  std::size_t index(E v) const { return static_cast<std::size_t>(std::find(values_.begin(), values_.end(), v) - values_.begin()); }
+  std::vector<E> values_;
+  std::vector<std::vector<int>> counts_;
+};
+
 std::string pct(double v) { return std::isnan(v) ? "—" : fmt::format("{:.1f} %", 100 * v); }
 
 }  // namespace
@@ -117,13 +157,15 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   const std::int64_t N = static_cast<std::int64_t>(ref_index.size());
 
   GuideSet ref, gen;
+  std::vector<LatentMap> ref_maps;  // encoded, for the ceiling of the faithfulness scores
   {
     Progress bar("reference", N);
     for (std::size_t i : ref_index) {
       const Strands s = dataset.strands(i);
       const HairMap hm = build_hair_map(guides, s);
       ref.strands.push_back(flat_strands(hair_strands_world(hm, guides, s, texels)));
-      ref.latents.push_back(texel_latents(encode_hair_map(*model.vae(), guides, s, device)));
+      ref_maps.push_back(encode_hair_map(*model.vae(), guides, s, device));
+      ref.latents.push_back(texel_latents(ref_maps.back()));
       ref.dense.push_back(s);
       bar.tick();
     }
@@ -176,27 +218,50 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   Tally heldout, user;
   std::vector<std::string> fp;
   std::vector<CaptionAttributes> said;
+  std::vector<std::size_t> described;  // the reference each held-out phrasing describes
   for (std::size_t k = 0; k < ref_index.size() && static_cast<int>(fp.size()) < o.prompts; ++k) {
     const DatasetRecord& r = dataset.record(ref_index[k]);
     for (const auto& c : make_heldout_captions(*r.attributes, o.sampling.seed, ref_index[k], 1)) {
       fp.push_back(c);
       said.push_back(parse_caption(c));
+      described.push_back(k);
     }
   }
   const std::size_t n_heldout = fp.size();
+  // The ceiling of the held-out scores: each phrasing scored on the hairstyle it describes, as stored
+  // (what the measurement allows) and encoded, then decoded and upsampled exactly as a sample is (what
+  // the VAE and the upsampler allow a perfect denoiser).
+  Tally ceiling_stored, ceiling_decoded;
+  Progress ceiling_bar("ceiling", static_cast<std::int64_t>(n_heldout));
+  for (std::size_t p = 0; p < n_heldout; ++p) {
+    const std::size_t k = described[p];
+    const LatentMap& m = ref_maps[k];
+    const torch::Tensor x0 = model.config().latents.normalise(m.latents.to(device).unsqueeze(0), m.mask.to(device).view({1, 1, P, P}));
+    ceiling_stored.add(said[p], measure_attributes(ref.dense[k], head, landmarks));
+    ceiling_decoded.add(said[p], measure_attributes(decode(x0[0], 2000000 + k).dense, head, landmarks));
+    ceiling_bar.tick();
+  }
+  ceiling_bar.done();
   for (const auto& u : o.user_prompts) fp.push_back(u), said.push_back(parse_caption(u));
   std::vector<std::string> rows;
   std::vector<std::size_t> owner;
   for (std::size_t p = 0; p < fp.size(); ++p)
     for (int k = 0; k < o.per_prompt; ++k) rows.push_back(fp[p]), owner.push_back(p);
   nlohmann::json per_prompt = nlohmann::json::array();
+  Confusion<Texture> texture_confusion(all_textures());
+  Confusion<Bangs> bangs_confusion(all_bangs());
   if (!rows.empty()) {
     const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
+    Progress bar("measure", static_cast<std::int64_t>(rows.size()));
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const HairAttributes got = measure_attributes(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
+      texture_confusion.add(said[owner[i]].texture, got.texture);
+      bangs_confusion.add(said[owner[i]].bangs, got.bangs);
       per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
+      bar.tick();
     }
+    bar.done();
   }
 
   // Plausibility.
@@ -260,37 +325,51 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                    {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.scale},
                    {"texture_guidance", o.sampling.texture.scale}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
-  j["faithfulness"] = {{"heldout_phrasings", hj}, {"user_prompts", user.json()}, {"prompts", n_heldout}, {"per_prompt", o.per_prompt},
+  j["faithfulness"] = {{"heldout_phrasings", hj},     {"heldout_ceiling", {{"stored", ceiling_stored.json()}, {"decoded", ceiling_decoded.json()}}},
+                       {"user_prompts", user.json()}, {"confusion", {{"texture", texture_confusion.json()}, {"bangs", bangs_confusion.json()}}},
+                       {"prompts", n_heldout},        {"per_prompt", o.per_prompt},
                        {"samples", per_prompt}};
   j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_generated_raw", pen_raw}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
                        {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
   write_file_atomic(out_dir / "report.json", [&](std::ostream& s) { s << j.dump(2) << '\n'; }, false);
-  write_file_atomic(out_dir / "report.md", [&](std::ostream& s) {
-    s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
-      << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
-      << o.sampling.cfg_scale << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
-      << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
-      << (o.sampling.texture.active() ? fmt::format(", texture guidance {}", o.sampling.texture.scale) : "") << ".\n\n"
-      << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
-      << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
-      << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
-      << "1-NNA: 0.5 is ideal, 1 means separable sets, far below 0.5 means the samples copy the references"
-      << (sum.memorisation_flag ? " — **flagged: possible memorisation**" : "") << ".\n\n"
-      << "## Prompt faithfulness (" << n_heldout << " held-out phrasings × " << o.per_prompt << " samples)\n\n"
-      << "| attribute | accuracy | prompts mentioning it |\n| --- | --- | --- |\n"
-      << "| length (exact class) | " << pct(sum.length_exact) << " | " << heldout.length << " |\n"
-      << "| length (within one class) | " << pct(sum.length_within_one) << " | " << heldout.length << " |\n"
-      << "| texture | " << pct(sum.texture) << " | " << heldout.texture << " |\n"
-      << "| bangs | " << pct(sum.bangs) << " | " << heldout.bangs << " |\n\n";
-    if (!o.user_prompts.empty())
-      s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture "
-        << pct(user.json()["texture"].get<double>()) << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
-    s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
-      << fmt::format("| points inside the head (as written, after the push-out) | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
-      << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
-      << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
-      << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
-  }, false);
+  write_file_atomic(
+      out_dir / "report.md",
+      [&](std::ostream& s) {
+        s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
+          << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
+          << o.sampling.cfg_scale << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
+          << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
+          << (o.sampling.texture.active() ? fmt::format(", texture guidance {}", o.sampling.texture.scale) : "") << ".\n\n"
+          << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
+          << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
+          << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
+          << "1-NNA: 0.5 is ideal, 1 means separable sets, far below 0.5 means the samples copy the references"
+          << (sum.memorisation_flag ? " — **flagged: possible memorisation**" : "") << ".\n\n"
+          << "## Prompt faithfulness (" << n_heldout << " held-out phrasings × " << o.per_prompt << " samples)\n\n"
+          << "| attribute | accuracy | the described references, as stored | … decoded as samples are | prompts mentioning it |\n"
+          << "| --- | --- | --- | --- | --- |\n";
+        const nlohmann::json cs = ceiling_stored.json(), cd = ceiling_decoded.json();
+        for (const auto& [label, key, n] : {std::tuple{"length (exact class)", "length_exact", heldout.length},
+                                            std::tuple{"length (within one class)", "length_within_one", heldout.length},
+                                            std::tuple{"texture", "texture", heldout.texture}, std::tuple{"bangs", "bangs", heldout.bangs}})
+          s << "| " << label << " | " << pct(hj[key].get<double>()) << " | " << pct(cs[key].get<double>()) << " | " << pct(cd[key].get<double>())
+            << " | " << n << " |\n";
+        s << "\nThe reference columns score each phrasing on the held-out hairstyle it was written from: as stored, and encoded, "
+             "then decoded and upsampled as a sample is (what a perfect denoiser could reach).\n\n";
+        if (!o.user_prompts.empty())
+          s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture " << pct(user.json()["texture"].get<double>())
+            << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
+        if (!rows.empty())
+          s << "Asked against measured, over every scored prompt (held-out and user) that names one value:\n\n"
+            << texture_confusion.markdown("texture") << "\n"
+            << bangs_confusion.markdown("bangs") << "\n";
+        s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
+          << fmt::format("| points inside the head (as written, after the push-out) | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
+          << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
+          << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
+          << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
+      },
+      false);
   spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} % (raw {:.3f} %)",
                latent.nna, strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs),
                100 * pen_gen, 100 * pen_raw);

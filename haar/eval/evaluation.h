@@ -5,7 +5,8 @@
 //                 generated sample i is conditioned on reference i's caption.
 //   faithfulness  K samples per prompt (held-out phrasings of held-out hairstyles' attributes, plus the
 //                 user's prompts), scored with the geometric attribute measurement: length exact and
-//                 within one class, texture, bangs.
+//                 within one class, texture, bangs; beside them the ceiling, each held-out phrasing
+//                 scored on the reference it describes, as stored and as decoded the way samples are.
 //   plausibility  penetration (points inside the head), strand-length and curvature histograms against
 //                 the references, scalp coverage (bald texels).
 // Writes report.json, report.md and the plots into the output directory.
