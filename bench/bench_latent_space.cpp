@@ -418,11 +418,29 @@ int main(int argc, char** argv) {
   app.add_flag("--texel-conditional", texel_conditional,
                "After the principal spectrum, run only per-texel MLPs told the texel's position, length and texture class (width: the last "
                "of --texel-widths): what the texture class is worth to them, and whether per-texel generation follows it");
+  std::vector<std::string> cosine_prompts;
+  app.add_option("--prompt-cosines", cosine_prompts,
+                 "Only print the cosine similarity of these prompts' mean text tokens (what the texel MLP and label_emb see), "
+                 "each against each, and exit");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
+    if (!cosine_prompts.empty()) {
+      torch::NoGradGuard no_grad;
+      const TextCondition c = model.encode(cosine_prompts);
+      const torch::Tensor cos =
+          torch::nn::functional::normalize(pooled_context(c.context, c.mask), torch::nn::functional::NormalizeFuncOptions().dim(1));
+      const torch::Tensor sim = cos.mm(cos.t()).cpu();
+      for (std::size_t a = 0; a < cosine_prompts.size(); ++a) {
+        std::printf("%-44s", cosine_prompts[a].c_str());
+        for (std::size_t b = 0; b < cosine_prompts.size(); ++b)
+          std::printf(" %7.3f", sim[static_cast<std::int64_t>(a)][static_cast<std::int64_t>(b)].item<double>());
+        std::printf("\n");
+      }
+      return 0;
+    }
     const Dataset ds(data);
     const LatentStore store(latents.empty() ? latent_store_path(data) : std::filesystem::path(latents));
     const Head head = load_configured_head(HeadConfig{});
