@@ -383,6 +383,36 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
   }
 }
 
+// How alike the model's text encoder makes prompts: the cosine of their mean tokens (what the per-texel
+// MLP and label_emb see), and, for prompts of equal token count, the least cosine over token positions
+// (what cross-attention could still tell apart).
+void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>& prompts) {
+  namespace F = torch::nn::functional;
+  torch::NoGradGuard no_grad;
+  const TextCondition c = model.encode(prompts);
+  const torch::Tensor mean = F::normalize(pooled_context(c.context, c.mask), F::NormalizeFuncOptions().dim(1));
+  const torch::Tensor sim = mean.mm(mean.t()).cpu();
+  const torch::Tensor tokens = F::normalize(c.context.to(torch::kFloat), F::NormalizeFuncOptions().dim(2)).cpu();
+  const torch::Tensor count = c.mask.sum(1).cpu();
+  const auto n = static_cast<std::int64_t>(prompts.size());
+  for (const bool per_token : {false, true}) {
+    std::printf(per_token ? "\nleast cosine over token positions (equal token counts only)\n" : "cosine of the mean text tokens\n");
+    for (std::int64_t a = 0; a < n; ++a) {
+      std::printf("%-44s", prompts[static_cast<std::size_t>(a)].c_str());
+      for (std::int64_t b = 0; b < n; ++b) {
+        const std::int64_t L = count[a].item<std::int64_t>();
+        if (!per_token)
+          std::printf(" %7.3f", sim[a][b].item<double>());
+        else if (L != count[b].item<std::int64_t>())
+          std::printf(" %7s", "-");
+        else
+          std::printf(" %7.3f", (tokens[a].slice(0, 0, L) * tokens[b].slice(0, 0, L)).sum(1).min().item<double>());
+      }
+      std::printf("\n");
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -420,25 +450,15 @@ int main(int argc, char** argv) {
                "of --texel-widths): what the texture class is worth to them, and whether per-texel generation follows it");
   std::vector<std::string> cosine_prompts;
   app.add_option("--prompt-cosines", cosine_prompts,
-                 "Only print the cosine similarity of these prompts' mean text tokens (what the texel MLP and label_emb see), "
-                 "each against each, and exit");
+                 "Only print how alike the text encoder makes these prompts, each against each, and exit: the cosine of their mean "
+                 "text tokens (what the texel MLP and label_emb see) and the least cosine over token positions (what cross-attention sees)");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
     if (!cosine_prompts.empty()) {
-      torch::NoGradGuard no_grad;
-      const TextCondition c = model.encode(cosine_prompts);
-      const torch::Tensor cos =
-          torch::nn::functional::normalize(pooled_context(c.context, c.mask), torch::nn::functional::NormalizeFuncOptions().dim(1));
-      const torch::Tensor sim = cos.mm(cos.t()).cpu();
-      for (std::size_t a = 0; a < cosine_prompts.size(); ++a) {
-        std::printf("%-44s", cosine_prompts[a].c_str());
-        for (std::size_t b = 0; b < cosine_prompts.size(); ++b)
-          std::printf(" %7.3f", sim[static_cast<std::int64_t>(a)][static_cast<std::int64_t>(b)].item<double>());
-        std::printf("\n");
-      }
+      print_prompt_cosines(model, cosine_prompts);
       return 0;
     }
     const Dataset ds(data);
