@@ -399,8 +399,8 @@ void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>&
     std::printf(per_token ? "\nleast cosine over token positions (equal token counts only)\n" : "cosine of the mean text tokens\n");
     for (std::int64_t a = 0; a < n; ++a) {
       std::printf("%-44s", prompts[static_cast<std::size_t>(a)].c_str());
+      const std::int64_t L = count[a].item<std::int64_t>();
       for (std::int64_t b = 0; b < n; ++b) {
-        const std::int64_t L = count[a].item<std::int64_t>();
         if (!per_token)
           std::printf(" %7.3f", sim[a][b].item<double>());
         else if (L != count[b].item<std::int64_t>())

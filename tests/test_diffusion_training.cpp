@@ -53,20 +53,16 @@ struct TinyRun {
     const haar::Dataset d(data);
     const haar::ScalpMap scalp = haar::load_or_build_scalp_map(head.scalp, 16, haar::head_fingerprint(head), dir / "cache");
     haar::encode_dataset(d, scalp, *vae, dir / "vae.safetensors", {}, torch::kCPU);
-    haar::ConfigReader root = haar::ConfigReader::from_string(
-        "data: {dataset: " + data.string() +
-            ", batch_size: 4}\n"
-            "model:\n"
-            "  unet: {in_channels: 16, out_channels: 16, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2],"
-            " num_heads: 2, context_dim: 32}\n"
-            "  text: {width: 32, layers: 1, heads: 2, max_length: 40}\n"
-            "  latents: {guide_resolution: 8}\n"
-            "train: {steps: " +
-            std::to_string(steps) +
-            ", lr: 1.0e-3, log_every: 2, checkpoint_every: 4, validate_every: 4,"
-            " preview_every: 8, lr_schedule: {warmup: 0.5}}\n"
-            "preview: {prompts: [long hair, short hair], steps: 3, cfg_scale: 2.5}\n",
-        "tiny_diffusion.yaml");
+    std::string yaml = R"(model:
+  unet: {in_channels: 16, out_channels: 16, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2], num_heads: 2, context_dim: 32}
+  text: {width: 32, layers: 1, heads: 2, max_length: 40}
+  latents: {guide_resolution: 8}
+preview: {prompts: [long hair, short hair], steps: 3, cfg_scale: 2.5}
+)";
+    yaml += "data: {dataset: " + data.string() + ", batch_size: 4}\n";
+    yaml += "train: {steps: " + std::to_string(steps) +
+            ", lr: 1.0e-3, log_every: 2, checkpoint_every: 4, validate_every: 4, preview_every: 8, lr_schedule: {warmup: 0.5}}\n";
+    haar::ConfigReader root = haar::ConfigReader::from_string(yaml, "tiny_diffusion.yaml");
     config = haar::read_diffusion_training_config(root);
   }
 };
