@@ -27,7 +27,10 @@ int main(int argc, char** argv) {
   app.add_option("--reference", o.reference, "Held-out hairstyles compared (= generated samples)")
       ->capture_default_str()
       ->check(CLI::Range(2, 100000));
-  app.add_option("--faithfulness-prompts", o.prompts, "Held-out-phrasing prompts")->capture_default_str()->check(CLI::Range(0, 100000));
+  app.add_option("--faithfulness-prompts", o.prompts,
+                 "Held-out-phrasing prompts, each also scored on the held-out hairstyle it describes (the report's ceiling columns)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
   app.add_option("--per-prompt", o.per_prompt, "Samples per prompt (K)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--strands", o.dense_strands, "Dense strands per generated hairstyle")->capture_default_str()->check(CLI::Range(100, 262144));
   app.add_option("--steps", o.sampling.steps, "Sampling steps")->capture_default_str()->check(CLI::Range(1, 1000));
