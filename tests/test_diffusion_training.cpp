@@ -318,6 +318,37 @@ TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisa
   CHECK(model.config().transformer.frozen);
 }
 
+TEST_CASE("unet.texel_mlp_words: the text encoder appends each word's own vector, trained and sampled through", "[diffusion][train]") {
+  TinyRun t("diffusion_words", 4);
+  t.config.model.unet.texel_mlp_width = 16;
+  t.config.model.unet.texel_mlp_text = true;
+  t.config.model.unet.texel_mlp_words = 8;
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  haar::DiffusionModel model(t.run / "model", torch::kCPU);
+  CHECK(model.config().unet.texel_mlp_words == 8);
+  CHECK(model.context_dim() == 32 + 8);
+  // [CLS] hair [SEP] and [CLS] hair hair [SEP] (the tiny vocabulary has whole "hair").
+  const haar::TextCondition c = model.encode({"hair", "hair hair"});
+  REQUIRE(c.context.size(2) == 40);
+  // The word channels are text.words' rows for the ids, unmixed by the transformer: one word, one vector,
+  // wherever it stands, while the transformer's channels differ by position.
+  const torch::Tensor w = c.context.narrow(2, 32, 8), tokens = c.context.narrow(2, 0, 32);
+  CHECK(torch::allclose(w[0][1], w[1][1]));
+  CHECK(torch::allclose(w[1][1], w[1][2]));
+  CHECK(!torch::allclose(tokens[1][1], tokens[1][2]));
+  CHECK(!torch::allclose(w[0][0], w[0][1]));  // [CLS] is another word
+  const auto weights = haar::read_safetensors(t.run / "model" / "diffusion.safetensors");
+  CHECK(weights.at("text.words.weight").size(1) == 8);
+  CHECK(weights.at("unet.texel_words.weight").abs().max().item<float>() > 0.f);  // trained from zero
+  haar::GenerateOptions g;
+  g.steps = 3;
+  CHECK(haar::sample_latents(*model.net(), c, {0, 1}, g).sizes() == torch::IntArrayRef({2, 16, 8, 8}));
+  // Only the transformer encoder has the words to append.
+  CHECK_THROWS_WITH(haar::read_diffusion_model_config(haar::ConfigReader::from_string(
+                        "unet: {texel_mlp_width: 8, texel_mlp_words: 4}\ntext: {encoder: precomputed, embeddings: e.safetensors}\n", "m.yaml")),
+                    Catch::Contains("m.yaml") && Catch::Contains("texel_mlp_words") && Catch::Contains("precomputed"));
+}
+
 TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion][train]") {
   TinyRun t("diffusion_resume", 8);
   // Uninterrupted 8 steps vs 4 steps + resume to 8: identical weights.

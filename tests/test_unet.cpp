@@ -281,6 +281,60 @@ TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a ze
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_text") && Catch::Contains("texel_mlp_width"));
 }
 
+TEST_CASE("texel_mlp_words: word channels after the context reach only the per-texel MLP, through a zero-initialised Linear", "[unet]") {
+  haar::UNetOptions o = tiny();
+  o.texel_mlp_width = 24;
+  o.texel_mlp_depth = 2;
+  o.texel_mlp_text = true;
+  torch::manual_seed(7);
+  haar::UNet text(o);
+  o.texel_mlp_words = 6;
+  haar::UNet words(o);
+  CHECK(o.condition_dim() == 16 + 6);
+  REQUIRE(words->texel_words);
+  CHECK(words->named_parameters()["texel_words.weight"].sizes() == torch::IntArrayRef({24, 6}));
+  CHECK(count_parameters(*words) == count_parameters(*text) + 6 * 24 + 24);
+  CHECK(words->texel_words->weight.abs().max().item<float>() == 0.f);
+
+  // Warm-started from the model without them, it starts where that model is, whatever the word channels hold.
+  for (auto& p : text->parameters()) {
+    torch::NoGradGuard g;
+    p.normal_(0, 0.05);
+  }
+  haar::restore_state_keeping_new(*words, haar::named_state(*text), "<text>");
+  const torch::Tensor x = torch::randn({2, 8, 16, 16}), sigma = torch::tensor({0.5f, 0.2f});
+  const torch::Tensor tokens = torch::randn({2, 5, 16});
+  torch::Tensor mask = torch::ones({2, 5}, torch::kBool);
+  mask[1].slice(0, 3) = false;
+  const torch::Tensor ctx = torch::cat({tokens, torch::randn({2, 5, 6})}, -1);
+  {
+    torch::NoGradGuard no_grad;
+    CHECK((words->forward(x, sigma, ctx, mask) - text->forward(x, sigma, tokens, mask)).abs().max().item<float>() < 1e-6f);
+  }
+  const auto [before, after] =
+      fit_random_target(words->texel_words->parameters(), {2, 8, 16, 16}, [&] { return words->forward(x, sigma, ctx, mask); });
+  CHECK(after < before);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor y = words->forward(x, sigma, ctx, mask);
+  // Trained, the output follows the word channels' mean over real tokens, and nothing else of them.
+  torch::Tensor other = ctx.clone();
+  other.narrow(2, 16, 6).normal_();
+  CHECK((y - words->forward(x, sigma, other, mask)).abs().max().item<float>() > 1e-4f);
+  torch::Tensor padded = ctx.clone();
+  padded[1].slice(0, 3).normal_();
+  CHECK((y - words->forward(x, sigma, padded, mask)).abs().max().item<float>() < 1e-5f);
+  // The cross-attention and the pooled text still read the first context_dim channels only: with the path's
+  // Linear zeroed again, the word channels change nothing.
+  words->texel_words->weight.zero_();
+  words->texel_words->bias.zero_();
+  CHECK((words->forward(x, sigma, ctx, mask) - words->forward(x, sigma, other, mask)).abs().max().item<float>() == 0.f);
+  CHECK_THROWS_WITH(words->forward(x, sigma, tokens, mask), Catch::Contains("context_dim + texel_mlp_words"));
+
+  CHECK(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\ntexel_mlp_words: 4\n", "u.yaml")).texel_mlp_words == 4);
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_words: 4\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_words") && Catch::Contains("texel_mlp_width"));
+}
+
 TEST_CASE("restore_state_keeping_new copies a smaller model's tensors and refuses more than added modules", "[unet]") {
   haar::UNetOptions o = tiny();
   torch::manual_seed(6);

@@ -52,6 +52,8 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.embeddings = t.get<std::string>("embeddings", "");
     m.torchscript = t.get<std::string>("module", "");
     m.max_tokens = m.transformer.max_length;
+    if (m.unet.texel_mlp_words > 0 && m.text != TextSource::Transformer)
+      t.fail("encoder", "unet.texel_mlp_words needs the transformer encoder, which appends the word channels; set it to 0 for " + source);
     if (m.text == TextSource::Transformer && m.transformer.width != m.unet.context_dim)
       t.fail("width", "the text transformer's width " + std::to_string(m.transformer.width) +
                           " must equal unet.context_dim " + std::to_string(m.unet.context_dim));
@@ -104,6 +106,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["texel_mlp_width"] = m.unet.texel_mlp_width;
   u["texel_mlp_depth"] = m.unet.texel_mlp_depth;
   u["texel_mlp_text"] = m.unet.texel_mlp_text;
+  u["texel_mlp_words"] = m.unet.texel_mlp_words;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;
@@ -133,6 +136,7 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
   if (c.text == TextSource::Transformer) {
     TextTransformerOptions o = c.transformer;
     o.vocab_size = vocab_size;
+    o.word_width = c.unet.texel_mlp_words;
     text = register_module("text", TextTransformer(o));
     // Without gradients AdamW, clipping and weight decay all pass these parameters by.
     if (o.frozen)

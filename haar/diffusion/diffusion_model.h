@@ -99,7 +99,7 @@ class DiffusionModel {
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
-  std::int64_t context_dim() const { return config_.unet.context_dim; }
+  std::int64_t context_dim() const { return config_.unet.condition_dim(); }
 
  private:
   std::filesystem::path dir_;

@@ -172,6 +172,8 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.texel_mlp_depth = c.get_in_range("texel_mlp_depth", o.texel_mlp_depth, 1, 16);
   o.texel_mlp_text = c.get("texel_mlp_text", o.texel_mlp_text);
   if (o.texel_mlp_text && o.texel_mlp_width == 0) c.fail("texel_mlp_text", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
+  o.texel_mlp_words = c.get_in_range("texel_mlp_words", o.texel_mlp_words, 0, 4096);
+  if (o.texel_mlp_words > 0 && o.texel_mlp_width == 0) c.fail("texel_mlp_words", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
   if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
@@ -263,6 +265,10 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
       texel_text = register_module("texel_text", nn::Linear(o.context_dim, o.texel_mlp_width));
       zero_parameters(texel_text);
     }
+    if (o.texel_mlp_words > 0) {
+      texel_words = register_module("texel_words", nn::Linear(o.texel_mlp_words, o.texel_mlp_width));
+      zero_parameters(texel_words);
+    }
   }
 }
 
@@ -271,16 +277,19 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   if (x.dim() != 4 || x.size(1) != options_.in_channels || x.size(2) % factor || x.size(3) % factor)
     throw ShapeError("unet: input " + c10::str(x.sizes()) + " must be [B, " + std::to_string(options_.in_channels) +
                      ", H, W] with H and W divisible by " + std::to_string(factor));
-  if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.context_dim)
-    throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.context_dim) + "]");
+  if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.condition_dim())
+    throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.condition_dim()) + "]" +
+                     (options_.texel_mlp_words ? " (context_dim + texel_mlp_words)" : ""));
   // Inputs arrive in float32; the residual stream and the skips stay float32, and each layer computes in
   // its weights' dtype (bf16 inference); the output is float32.
   const auto dtype = time_embed->parameters().front().scalar_type();
   const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
   torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
-  const torch::Tensor ctx = context.to(dtype);
+  // The word channels after context_dim are the per-texel MLP's alone.
+  const torch::Tensor tokens = texel_words ? context.narrow(2, 0, options_.context_dim) : context;
+  const torch::Tensor ctx = tokens.to(dtype).contiguous();
   // One pooled prompt for both paths that take it (the σ embedding and the per-texel MLP).
-  const torch::Tensor pooled = label_emb || texel_text ? pooled_context(context, context_mask).to(dtype) : torch::Tensor();
+  const torch::Tensor pooled = label_emb || texel_text ? pooled_context(tokens, context_mask).to(dtype) : torch::Tensor();
   if (label_emb) emb = emb + label_emb->forward(pooled);
   std::vector<torch::Tensor> skips;
   torch::Tensor h = x.to(torch::kFloat);
@@ -300,7 +309,14 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
   const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
   const torch::Tensor in = torch::cat({x.to(dtype), features.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
   torch::Tensor t = texel_mlp->ptr(0)->as<nn::LinearImpl>()->forward(in);
-  if (texel_text) t = (t.view({B, H * W, -1}) + texel_text->forward(pooled).unsqueeze(1)).view({B * H * W, -1});
+  torch::Tensor prompt;  // [B, width]: what the MLP's first layer is told of the prompt
+  if (texel_text) prompt = texel_text->forward(pooled);
+  if (texel_words) {
+    const torch::Tensor words = pooled_context(context.narrow(2, options_.context_dim, options_.texel_mlp_words), context_mask);
+    const torch::Tensor w = texel_words->forward(words.to(dtype));
+    prompt = prompt.defined() ? prompt + w : w;
+  }
+  if (prompt.defined()) t = (t.view({B, H * W, -1}) + prompt.unsqueeze(1)).view({B * H * W, -1});
   for (auto layer = texel_mlp->begin() + 1; layer != texel_mlp->end(); ++layer) t = layer->forward(t);
   return f + t.to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
 }

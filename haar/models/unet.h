@@ -47,6 +47,13 @@ struct UNetOptions {
   // conditioned on the texture class learns to generate that texture (docs/eval/report.md). Needs
   // texel_mlp_width > 0.
   bool texel_mlp_text = false;
+  // Width of word embeddings (0 = none) that the text encoder appends to each token after its
+  // context_dim channels, and that only the per-texel MLP reads: their masked mean enters the MLP's first
+  // hidden layer through a zero-initialised Linear `texel_words`. Each word keeps its own vector there,
+  // unmixed by attention and LayerNorm, where the jointly trained encoder's mean token made "curtain" and
+  // "choppy" one vector (docs/eval/report.md, "Bangs"). Needs texel_mlp_width > 0 and the transformer encoder.
+  int texel_mlp_words = 0;
+  std::int64_t condition_dim() const { return context_dim + texel_mlp_words; }  // channels of a TextCondition
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -73,7 +80,7 @@ TORCH_MODULE(EmbedSequential);
 class UNetImpl : public torch::nn::Module {
  public:
   explicit UNetImpl(const UNetOptions& options);
-  // x [B, in, H, W] (H, W divisible by 2^(levels−1)); sigma [B]; context [B, L, context_dim];
+  // x [B, in, H, W] (H, W divisible by 2^(levels−1)); sigma [B]; context [B, L, condition_dim()];
   // context_mask [B, L] bool (true = real token) or undefined. Returns [B, out, H, W].
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask = {});
   const UNetOptions& options() const { return options_; }
@@ -86,6 +93,7 @@ class UNetImpl : public torch::nn::Module {
   torch::nn::Sequential out{nullptr};
   torch::nn::Sequential texel_mlp{nullptr};  // only with options.texel_mlp_width > 0
   torch::nn::Linear texel_text{nullptr};     // only with options.texel_mlp_text
+  torch::nn::Linear texel_words{nullptr};    // only with options.texel_mlp_words > 0
 
  private:
   UNetOptions options_;
