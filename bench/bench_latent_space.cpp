@@ -383,20 +383,19 @@ void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, 
   }
 }
 
-// How alike the model's text encoder makes prompts: the cosine of their mean tokens (what the per-texel
-// MLP and label_emb see), and, for prompts of equal token count, the least cosine over token positions
-// (what cross-attention could still tell apart).
-void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>& prompts) {
+// Cosines between prompts of one part of their conditions: of the mean tokens, and, with per_token, for
+// prompts of equal token count, the least cosine over token positions.
+void print_cosines(const std::vector<std::string>& prompts, const torch::Tensor& context, const torch::Tensor& mask, const char* what,
+                   bool per_token_too) {
   namespace F = torch::nn::functional;
-  torch::NoGradGuard no_grad;
-  const TextCondition c = model.encode(prompts);
-  const torch::Tensor mean = F::normalize(pooled_context(c.context, c.mask), F::NormalizeFuncOptions().dim(1));
+  const torch::Tensor mean = F::normalize(pooled_context(context, mask), F::NormalizeFuncOptions().dim(1));
   const torch::Tensor sim = mean.mm(mean.t()).cpu();
-  const torch::Tensor tokens = F::normalize(c.context.to(torch::kFloat), F::NormalizeFuncOptions().dim(2)).cpu();
-  const torch::Tensor count = c.mask.sum(1).cpu();
+  const torch::Tensor tokens = F::normalize(context.to(torch::kFloat), F::NormalizeFuncOptions().dim(2)).cpu();
+  const torch::Tensor count = mask.sum(1).cpu();
   const auto n = static_cast<std::int64_t>(prompts.size());
   for (const bool per_token : {false, true}) {
-    std::printf(per_token ? "\nleast cosine over token positions (equal token counts only)\n" : "cosine of the mean text tokens\n");
+    if (per_token && !per_token_too) break;
+    std::printf(per_token ? "\n%s: least cosine over token positions (equal token counts only)\n" : "\n%s: cosine of the mean tokens\n", what);
     for (std::int64_t a = 0; a < n; ++a) {
       std::printf("%-44s", prompts[static_cast<std::size_t>(a)].c_str());
       const std::int64_t L = count[a].item<std::int64_t>();
@@ -411,6 +410,17 @@ void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>&
       std::printf("\n");
     }
   }
+}
+
+// How alike the model's text encoder makes prompts: its tokens' mean (what the per-texel MLP's texel_text
+// and label_emb see) and per position (what cross-attention could still tell apart), then the mean of the
+// word channels that unet.texel_mlp_words adds.
+void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>& prompts) {
+  torch::NoGradGuard no_grad;
+  const TextCondition c = model.encode(prompts);
+  const UNetOptions& u = model.config().unet;
+  print_cosines(prompts, c.context.narrow(2, 0, u.context_dim), c.mask, "text tokens", true);
+  if (u.texel_mlp_words > 0) print_cosines(prompts, c.context.narrow(2, u.context_dim, u.texel_mlp_words), c.mask, "word channels", false);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
-# Stage 4 of the cpu model (docs/eval/report.md, "Each word's own vector into the per-texel MLP"): stage 3
+# A fourth stage tried on the cpu model (docs/eval/report.md, "Each word's own vector into the per-texel MLP …"): stage 3
 # (configs/diffusion/cpu_texture.yaml) warm-started with every prompt word's own embedding appended to the
 # text tokens and fed, pooled, to the per-texel MLP through a zero-initialised Linear (unet.texel_mlp_words),
-# 1,000 steps (~40 min on 2 cores). Every key: docs/config.md#diffusion
+# 1,000 steps (36 min on 2 cores). Tried and not kept: bangs still follow the seed, and exact length fell
+# (docs/eval/report.md, last section). Every key: docs/config.md#diffusion
 #   build/train_diffusion --config configs/diffusion/cpu_words.yaml --out runs/diffusion_words
 data:
   dataset: out/data/synth_train.h5    # latents from out/data/synth_train.latents.h5 (haar_data encode)
