@@ -51,7 +51,8 @@ struct UNetOptions {
   // context_dim channels, and that only the per-texel MLP reads: their masked mean enters the MLP's first
   // hidden layer through a zero-initialised Linear `texel_words`. Each word keeps its own vector there,
   // unmixed by attention and LayerNorm, where the jointly trained encoder's mean token made "curtain" and
-  // "choppy" one vector (docs/eval/report.md, "Bangs"). Needs texel_mlp_width > 0 and the transformer encoder.
+  // "choppy" one vector. On the cpu model it did not make bangs follow (docs/eval/report.md, "Each word's own
+  // vector into the per-texel MLP …"). Needs texel_mlp_width > 0 and the transformer encoder.
   int texel_mlp_words = 0;
   std::int64_t condition_dim() const { return context_dim + texel_mlp_words; }  // channels of a TextCondition
 };
