@@ -85,8 +85,12 @@ void print_info(const std::string& path, const Strands& s, const Head& head, con
   std::printf("  texture numbers    curvature %.1f /m, curl radius %.1f mm, periodic %.0f %% of strands\n", m.curvature, 1e3 * m.curl_radius,
               100 * m.periodic_fraction);
   // The bang kinds are read from these in order: side-swept, curtain, then choppy against blunt by tip spread.
-  std::printf("  bangs numbers      over the forehead %.1f %% of front strands; sweep %.1f mm, outward %.1f mm, tip spread %.1f mm\n",
-              100 * m.bangs_fraction, 1e3 * m.bangs_sweep, 1e3 * m.bangs_outward, 1e3 * m.bangs_tip_spread);
+  // Without bangs the kind's numbers are not measured, so they are not printed as zeros.
+  std::printf("  bangs numbers      over the forehead %.1f %% of front strands", 100 * m.bangs_fraction);
+  if (m.attributes.bangs == Bangs::None)
+    std::printf(" (too few for bangs)\n");
+  else
+    std::printf("; sweep %.1f mm, outward %.1f mm, tip spread %.1f mm\n", 1e3 * m.bangs_sweep, 1e3 * m.bangs_outward, 1e3 * m.bangs_tip_spread);
 }
 
 // Colours texels by (u, v) on the scalp and by face id parity so the raster and its seams are visible.
