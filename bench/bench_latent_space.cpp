@@ -27,8 +27,10 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <tuple>
 
 #include "haar/core/app.h"
+#include "haar/core/error.h"
 #include "haar/core/progress.h"
 #include "haar/core/runtime.h"
 #include "haar/data/dataset.h"
@@ -423,6 +425,101 @@ void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>&
   if (u.texel_mlp_words > 0) print_cosines(prompts, c.context.narrow(2, u.context_dim, u.texel_mlp_words), c.mask, "word channels", false);
 }
 
+// The first caption that says what the forehead has, so that the re-sampling asks for the reference's
+// own bangs; the first caption when none does.
+std::string caption_naming_bangs(const std::vector<std::string>& captions) {
+  for (const auto& c : captions)
+    if (c.find("bangs") != std::string::npos || c.find("fringe") != std::string::npos || c.find("forehead") != std::string::npos) return c;
+  return captions.front();
+}
+
+// One attribute for --class-means: its classes, a training caption per class that names only it, and
+// how a decoded map measures it.
+struct ClassedAttribute {
+  std::vector<std::string> captions;  // per class; class 0 is the one the shifts are taken from
+  std::function<int(const HairAttributes&)> of;
+};
+
+ClassedAttribute classed_attribute(const std::string& name) {
+  if (name == "bangs")
+    return {{"The hairstyle has no bangs.", "The hairstyle has blunt bangs.", "The hairstyle has side-swept bangs.",
+             "The hairstyle has curtain bangs.", "The hairstyle has choppy bangs."},
+            [](const HairAttributes& a) { return static_cast<int>(a.bangs); }};
+  if (name == "length")
+    return {{"The hair is a buzz cut.", "The hair is pixie length.", "The hair is ear-length.", "The hair is chin-length.",
+             "The hair is neck-length.", "The hair is shoulder-length.", "The hair is armpit-length.", "The hair is mid-back length."},
+            [](const HairAttributes& a) { return static_cast<int>(a.length); }};
+  if (name == "texture")
+    return {{"The hair is straight.", "The hair is wavy.", "The hair is curly.", "The hair is kinky."},
+            [](const HairAttributes& a) { return static_cast<int>(a.texture); }};
+  throw ConfigError("--class-means: unknown attribute '" + name + "'; use bangs, length or texture");
+}
+
+std::string measured_class(const std::string& name, const HairAttributes& a) {
+  return name == "bangs" ? to_string(a.bangs) : name == "length" ? to_string(a.length) : to_string(a.texture);
+}
+
+// What the model has learned of an attribute where the layout is decided (high σ, no signal left in
+// x): with x pure noise the ideal D(x; σ, c) is E[x0 | c], so the mean of D over noise draws, for a
+// caption that names only the attribute, should move between classes as the data's class means do.
+// Printed per class against class 0: the data's shift (a texel's 64-d norm, RMS over in-scalp texels), the model's, their
+// cosine and the model's projection on the data's shift (1 = learned in full); then what each mean map,
+// the model's and its CFG-guided one decode to. Captions name one attribute, so the data's class means
+// carry whatever correlates with it (no bangs goes with buzz cuts and pixies).
+void print_class_means(DiffusionModel& model, const std::string& name, const torch::Tensor& X, const torch::Tensor& mask,
+                       const std::vector<std::optional<HairAttributes>>& labels,
+                       const std::function<AttributeMeasurement(const torch::Tensor&)>& measure, double cfg, std::uint64_t seed) {
+  const ClassedAttribute attr = classed_attribute(name);
+  const std::size_t K = attr.captions.size();
+  const torch::Device device = model.device();
+  const torch::Tensor m = mask.to(torch::kFloat);
+  const auto rms = [&](const torch::Tensor& a) { return (a.pow(2) * m).sum().div(m.sum() * a.size(0)).sqrt().item<double>(); };
+  const auto dot = [&](const torch::Tensor& a, const torch::Tensor& b) { return (a * b * m).sum().item<double>(); };
+  std::vector<torch::Tensor> data_mean(K);
+  std::vector<std::size_t> count(K, 0);
+  for (std::size_t k = 0; k < K; ++k) {
+    std::vector<std::int64_t> idx;
+    for (std::size_t r = 0; r < labels.size(); ++r)
+      if (labels[r] && static_cast<std::size_t>(attr.of(*labels[r])) == k) idx.push_back(static_cast<std::int64_t>(r));
+    if (idx.empty()) throw ConfigError("--class-means: no reference for \"" + attr.captions[k] + "\"; raise --hairstyles");
+    count[k] = idx.size();
+    data_mean[k] = X.index_select(0, torch::tensor(idx, torch::kLong)).mean(0);
+  }
+  const int draws = 32;
+  torch::manual_seed(seed);
+  const torch::Tensor noise = torch::randn({draws, X.size(1), X.size(2), X.size(3)}).to(device);
+  std::printf(
+      "\n%s where the layout is decided: mean of D over %d pure-noise inputs against the data's class means\n"
+      "(whitened units: the norm of a texel's 64 channels, RMS over in-scalp texels; shift = class minus the first class)\n",
+      name.c_str(), draws);
+  for (double sigma : {80.0, 8.0, 2.0}) {
+    const torch::Tensor x = sigma * noise, sig = torch::full({draws}, sigma, noise.options());
+    std::vector<torch::Tensor> model_mean(K);
+    for (std::size_t k = 0; k < K; ++k)
+      model_mean[k] = model.net()->denoise(x, sig, model.encode(std::vector<std::string>(draws, attr.captions[k]))).mean(0).cpu();
+    const torch::Tensor uncond = model.net()->denoise(x, sig, null_condition(draws, model.context_dim(), device)).mean(0).cpu();
+    std::printf("\nsigma %.0f: the model's unconditional mean is RMS %.3f from the data's mean (whose own RMS is %.3f)\n", sigma,
+                rms((uncond - X.mean(0)).unsqueeze(0)), rms(X.mean(0).unsqueeze(0)));
+    std::printf("%-34s %5s %10s %11s %7s %10s | decoded: %-10s %-10s %-10s\n", "caption", "n", "data shift", "model shift", "cosine", "projection",
+                "data mean", "model", "CFG");
+    for (std::size_t k = 0; k < K; ++k) {
+      const torch::Tensor guided = uncond + cfg * (model_mean[k] - uncond);
+      const std::string data_says = measured_class(name, measure(data_mean[k]).attributes),
+                        model_says = measured_class(name, measure(model_mean[k]).attributes),
+                        cfg_says = measured_class(name, measure(guided).attributes);
+      std::printf("%-34s %5zu", attr.captions[k].c_str(), count[k]);
+      if (k == 0) {
+        std::printf(" %10s %11s %7s %10s", "-", "-", "-", "-");
+      } else {
+        const torch::Tensor d = (data_mean[k] - data_mean[0]).unsqueeze(0), e = (model_mean[k] - model_mean[0]).unsqueeze(0);
+        const double dd = dot(d, d), ee = dot(e, e), de = dot(d, e);
+        std::printf(" %10.3f %11.3f %7.3f %10.3f", rms(d), rms(e), de / std::sqrt(dd * ee + 1e-30), de / (dd + 1e-30));
+      }
+      std::printf(" |          %-10s %-10s %-10s\n", data_says.c_str(), model_says.c_str(), cfg_says.c_str());
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -444,7 +541,7 @@ int main(int argc, char** argv) {
   app.add_flag("--resample-only", resample_only, "After the principal spectrum, run only the last section (re-sampling noised references)");
   bool class_worth_only = false;
   app.add_flag("--class-worth-only", class_worth_only,
-               "After the principal spectrum, run only the worth of knowing the texture / length class to the ideal Gaussian-mixture denoiser");
+               "After the principal spectrum, run only the worth of knowing the texture / length / bangs class to the ideal Gaussian-mixture denoiser");
   bool texel_mlp = false;
   std::vector<int> texel_widths = {128, 512};
   int texel_steps = 3000;
@@ -458,6 +555,11 @@ int main(int argc, char** argv) {
   app.add_flag("--texel-conditional", texel_conditional,
                "After the principal spectrum, run only per-texel MLPs told the texel's position, length and texture class (width: the last "
                "of --texel-widths): what the texture class is worth to them, and whether per-texel generation follows it");
+  std::string class_means;
+  app.add_option("--class-means", class_means,
+                 "After the principal spectrum, run only the comparison of the model's high-σ predictions for captions naming one "
+                 "attribute (bangs | length | texture) with the data's class means: has it learned what the prompt asks for?")
+      ->check(CLI::IsMember({"bangs", "length", "texture"}));
   std::vector<std::string> cosine_prompts;
   app.add_option("--prompt-cosines", cosine_prompts,
                  "Only print how alike the text encoder makes these prompts, each against each, and exit: the cosine of their mean "
@@ -481,12 +583,13 @@ int main(int argc, char** argv) {
     const torch::Tensor mask = store.map(0).mask.slice(0, 0, store.T(), k).slice(1, 0, store.T(), k);
 
     std::vector<torch::Tensor> maps;
-    std::vector<std::string> captions;
+    std::vector<std::string> captions, bangs_captions;
     std::vector<std::optional<HairAttributes>> labels;  // per row of X (records without captions are skipped)
     for (std::size_t i = 0; i < ds.size() && static_cast<int>(maps.size()) < hairstyles; ++i) {
       if (ds.record(i).captions.empty()) continue;
       maps.push_back(norm.normalise(store.map(i).latents.slice(1, 0, store.T(), k).slice(2, 0, store.T(), k), mask));
       captions.push_back(ds.record(i).captions.front());
+      bangs_captions.push_back(caption_naming_bangs(ds.record(i).captions));
       labels.push_back(ds.record(i).attributes);
     }
     const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell)
@@ -513,10 +616,11 @@ int main(int argc, char** argv) {
     std::printf("\n\n");
 
     torch::NoGradGuard no_grad;
-    std::vector<std::int64_t> tex, len, both;  // class keys per row of X (-1: unlabelled)
+    std::vector<std::int64_t> tex, len, both, bangs;  // class keys per row of X (-1: unlabelled)
     for (const auto& a : labels) {
       tex.push_back(a ? static_cast<std::int64_t>(a->texture) : -1);
       len.push_back(a ? static_cast<std::int64_t>(a->length) : -1);
+      bangs.push_back(a ? static_cast<std::int64_t>(a->bangs) : -1);
       both.push_back(a ? tex.back() * 100 + len.back() : -1);
     }
     const auto measure = [&](const torch::Tensor& z) {
@@ -527,15 +631,20 @@ int main(int argc, char** argv) {
       print_texel_conditional(X, mask, labels, measure, texel_widths.back(), texel_steps, common.seed);
       return 0;
     }
+    if (!class_means.empty()) {
+      print_class_means(model, class_means, X, mask, labels, measure, cfg, common.seed);
+      return 0;
+    }
     if (texel_mlp) {
       print_texel_mlp(X, mask, labels, measure, texel_widths, texel_steps, common.seed);
       return 0;
     }
-    {
+    if (!resample_only) {
       const torch::Tensor per_map = X.permute({0, 2, 3, 1}).index({Slice(), mask});  // [N, M, C]
       print_class_worth(per_map, tex, "texture", common.seed);
       print_class_worth(per_map, len, "length", common.seed);
       print_class_worth(per_map, both, "texture and length", common.seed);
+      print_class_worth(per_map, bangs, "bangs", common.seed);
       if (class_worth_only) return 0;
     }
     GenerateOptions g;
@@ -693,25 +802,37 @@ int main(int argc, char** argv) {
       // whether the failure is fine per-strand denoising (lost already from small σ) or the prompt's
       // hold on the global draw (kept from small σ, lost only from large σ). "Only noised" decodes the
       // start itself: what the model should improve on.
+      // Six references per texture class, brought back with their first caption, then six per kind of
+      // bangs, brought back with a caption that names their bangs: "bangs kept" reads whether the
+      // denoiser holds a fringe it is given, and from which σ_start it loses it.
       std::vector<std::int64_t> rows;
-      std::map<int, int> per_class;
+      std::vector<std::string> caps;
+      std::map<int, int> per_texture, per_bangs;
       for (std::size_t r = 0; r < labels.size(); ++r)
-        if (labels[r] && per_class[static_cast<int>(labels[r]->texture)]++ < 6) rows.push_back(static_cast<std::int64_t>(r));
-      if (rows.empty()) {
+        if (labels[r] && per_texture[static_cast<int>(labels[r]->texture)]++ < 6) {
+          rows.push_back(static_cast<std::int64_t>(r));
+          caps.push_back(captions[r]);
+        }
+      const std::size_t texture_rows = rows.size();
+      for (std::size_t r = 0; r < labels.size(); ++r)
+        if (labels[r] && per_bangs[static_cast<int>(labels[r]->bangs)]++ < 6) {
+          rows.push_back(static_cast<std::int64_t>(r));
+          caps.push_back(bangs_captions[r]);
+        }
+      if (texture_rows == 0) {
         std::printf("\nno labelled reference maps: re-sampling skipped\n");
         return 0;
       }
       const torch::Tensor xs = X.index_select(0, torch::tensor(rows, torch::kLong)).to(device);
-      std::vector<std::string> caps;
-      for (std::int64_t r : rows) caps.push_back(captions[static_cast<std::size_t>(r)]);
       const TextCondition c = model.encode(caps);
       const torch::Tensor m = mask.to(torch::kFloat);
       std::printf(
           "\nre-sampled from the references noised to sigma_start (%zu maps, %d Euler steps, CFG %.1f): texture kept, latent RMS to\n"
           "the reference, median curvature (1/m) per class\n",
-          rows.size(), steps, cfg);
+          texture_rows, steps, cfg);
       std::printf("%12s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "rms", "straight",
                   "wavy", "curly", "kinky");
+      std::vector<std::tuple<double, std::map<int, int>, std::map<int, int>>> bangs_table;  // σ_start, kept and any per kind
       for (double sigma : {0.0, 0.1, 0.5, 2.0, 8.0, 80.0}) {
         GenerateOptions o = g;
         o.sampler.sampler = Sampler::Euler;
@@ -724,16 +845,25 @@ int main(int argc, char** argv) {
             sigma > 0 ? sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu() : xs.cpu();
         int kept = 0;
         std::map<int, std::vector<float>> curv, noised;
+        std::map<int, int> bangs_kept, bangs_any;
         for (std::size_t i = 0; i < rows.size(); ++i) {
           const auto row = static_cast<std::int64_t>(i);
           const AttributeMeasurement a = measure(out[row]);
           const HairAttributes& want = *labels[static_cast<std::size_t>(rows[i])];
+          if (i >= texture_rows) {
+            bangs_kept[static_cast<int>(want.bangs)] += a.attributes.bangs == want.bangs;
+            bangs_any[static_cast<int>(want.bangs)] += a.attributes.bangs != Bangs::None;
+            continue;
+          }
           kept += a.attributes.texture == want.texture;
           curv[static_cast<int>(want.texture)].push_back(a.curvature);
           if (sigma <= 2) noised[static_cast<int>(want.texture)].push_back(measure(start[row].cpu()).curvature);
         }
-        const double rms = ((out - xs.cpu()).pow(2) * m).sum().div(m.sum() * out.size(0) * C).sqrt().item<double>();
-        std::printf("%12.1f %7.1f%% %8.3f |            ", sigma, 100.0 * kept / static_cast<double>(rows.size()), rms);
+        bangs_table.emplace_back(sigma, std::move(bangs_kept), std::move(bangs_any));
+        const torch::Tensor x_t = xs.slice(0, 0, static_cast<std::int64_t>(texture_rows)).cpu();
+        const torch::Tensor out_t = out.slice(0, 0, static_cast<std::int64_t>(texture_rows));
+        const double rms = ((out_t - x_t).pow(2) * m).sum().div(m.sum() * out_t.size(0) * C).sqrt().item<double>();
+        std::printf("%12.1f %7.1f%% %8.3f |            ", sigma, 100.0 * kept / static_cast<double>(texture_rows), rms);
         for (auto* table : {&curv, &noised}) {
           for (int t = 0; t < 4; ++t) {
             auto& v = (*table)[t];
@@ -745,6 +875,21 @@ int main(int argc, char** argv) {
           }
           std::printf(table == &curv ? " |" : "\n");
         }
+      }
+      std::printf(
+          "\nthe same, on six references per kind of bangs, each with a caption naming them: bangs kept (measured as the\n"
+          "reference's) / any fringe measured, per kind\n%12s",
+          "sigma_start");
+      for (int k = 0; k < 5; ++k) std::printf(" %14s", to_string(static_cast<Bangs>(k)).c_str());
+      std::printf("\n");
+      for (auto& [sigma, kept_by, any_by] : bangs_table) {
+        std::printf("%12.1f", sigma);
+        for (int k = 0; k < 5; ++k)
+          if (per_bangs[k] == 0)
+            std::printf(" %14s", "-");
+          else
+            std::printf(" %8d/%d,%d", kept_by[k], std::min(per_bangs[k], 6), any_by[k]);
+        std::printf("\n");
       }
     }
     return 0;
