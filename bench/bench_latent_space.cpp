@@ -540,8 +540,14 @@ int main(int argc, char** argv) {
   bool resample_only = false;
   app.add_flag("--resample-only", resample_only, "After the principal spectrum, run only the last section (re-sampling noised references)");
   bool class_worth_only = false;
-  app.add_flag("--class-worth-only", class_worth_only,
-               "After the principal spectrum, run only the worth of knowing the texture / length / bangs class to the ideal Gaussian-mixture denoiser");
+  CLI::Option* class_worth_opt = app.add_flag(
+      "--class-worth-only", class_worth_only,
+      "After the principal spectrum, run only the worth of knowing the texture / length / bangs class to the ideal Gaussian-mixture denoiser");
+  bool scale_metric = false;
+  app.add_flag("--scale-metric", scale_metric,
+               "With --class-worth-only: measure in the reference's one-scale normalisation (the model's latents.scale) instead of "
+               "the model's own, to see how the loss's metric weighs each attribute")
+      ->needs(class_worth_opt);
   bool texel_mlp = false;
   std::vector<int> texel_widths = {128, 512};
   int texel_steps = 3000;
@@ -579,7 +585,9 @@ int main(int argc, char** argv) {
     const HeadLandmarks landmarks = head_landmarks(head);
     const int P = model.config().guide_resolution, k = store.T() / P;
     const ScalpMap guides = guide_scalp(head, P);
-    const LatentNormalizer& norm = model.config().latents;
+    if (scale_metric && model.config().latent_scale <= 0) throw ConfigError(model_dir + "/model.yaml records no latents.scale for --scale-metric");
+    const LatentNormalizer norm =
+        scale_metric ? LatentNormalizer::scale(model.config().latents.channels(), model.config().latent_scale) : model.config().latents;
     const torch::Tensor mask = store.map(0).mask.slice(0, 0, store.T(), k).slice(1, 0, store.T(), k);
 
     std::vector<torch::Tensor> maps;
