@@ -46,6 +46,7 @@ torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch
   const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
   const torch::Tensor target = (x0 - k.skip * noised) / k.out;
   torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
+  if (o.metric.defined()) diff = torch::einsum("bchw,cd->bdhw", {diff, o.metric.to(diff.device(), diff.scalar_type())});
   if (mask.defined()) diff = diff * mask.to(diff.dtype());
   return (loss_weights(sigma.detach(), o).to(diff.dtype()) * diff.pow(2).flatten(1).mean(1)).mean();
 }

@@ -1,8 +1,9 @@
 #pragma once
 // The EDM denoiser around the U-Net, D(x; σ, c) = c_skip·x + c_out·F(c_in·x, c_noise, c), and HAAR's
 // training loss (haar-python-reference.md §2): with x_σ = x0 + σ·n and target T = (x0 − c_skip·x_σ)/c_out,
-//   ℓ_b = w(σ_b) · mean over all C·H·W elements of (m ⊙ (F − T))²,   loss = mean_b ℓ_b,
-// where m is the scalp mask (off-scalp texels count as zeros in the mean, as the reference does).
+//   ℓ_b = w(σ_b) · mean over all C·H·W elements of (m ⊙ (F − T)·M)²,   loss = mean_b ℓ_b,
+// where m is the scalp mask (off-scalp texels count as zeros in the mean, as the reference does) and M
+// the options' metric (the identity unless one is set).
 #include <torch/torch.h>
 
 #include "haar/diffusion/edm.h"
@@ -14,6 +15,9 @@ struct DenoiserOptions {
   double sigma_data = 0.5;
   edm::Weighting weighting = edm::Weighting::SoftMinSnr;
   double min_snr_gamma = 5.0;
+  // A per-texel linear map M [C, C] of F − T before squaring, (F − T)·M (undefined = none): the loss
+  // measured in another metric than the one the network works in (DiffusionModelConfig::loss_metric).
+  torch::Tensor metric;
 };
 
 // x [B, C, H, W], sigma [B]; context/context_mask as UNet::forward.

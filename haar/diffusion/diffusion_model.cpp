@@ -68,6 +68,7 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.denoiser.sigma_data = d.get_in_range("sigma_data", m.denoiser.sigma_data, 1e-6, 1e6);
     m.denoiser.weighting = weighting_from(d.get_choice("weighting", "soft_min_snr", kWeightings));
     m.denoiser.min_snr_gamma = d.get_in_range("min_snr_gamma", m.denoiser.min_snr_gamma, 1e-6, 1e6);
+    m.latent_loss_metric = d.get_choice("loss_metric", "normalised", {"normalised", "latent"}) == "latent";
     d.finish();
   }
   {
@@ -121,6 +122,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   d["sigma_data"] = m.denoiser.sigma_data;
   d["weighting"] = kWeightings[static_cast<std::size_t>(m.denoiser.weighting)];
   d["min_snr_gamma"] = m.denoiser.min_snr_gamma;
+  d["loss_metric"] = m.latent_loss_metric ? "latent" : "normalised";
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
   l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
@@ -132,6 +134,11 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
 }
 
 HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t vocab_size) : config_(c) {
+  if (c.latent_loss_metric) {
+    if (!c.latents.inverse.defined() || c.latent_scale <= 0)
+      throw ConfigError("model.denoiser.loss_metric: latent needs the model's latent normalisation and latents.scale; they are measured at training");
+    config_.denoiser.metric = c.latents.inverse * c.latent_scale;
+  }
   unet = register_module("unet", UNet(c.unet));
   if (c.text == TextSource::Transformer) {
     TextTransformerOptions o = c.transformer;

@@ -46,6 +46,11 @@ struct DiffusionModelConfig {
   LatentNormalization normalization = LatentNormalization::Scale;
   double latent_scale = 0.0;   // scale mode: latents·scale have standard deviation σ_data; 0 = measure
   double whiten_floor = 1e-4;  // whiten mode: eigenvalue floor, relative to the largest
+  // denoiser.loss_metric: `normalised` measures the loss in the space the network works in; `latent` in the
+  // one-scale latent space, (F − T)·A⁻¹·scale per texel, where a whitened model's leading directions
+  // (a strand's length and direction) keep their size. Whitening weighs every direction alike and thereby
+  // cuts the reward for bangs 7× (docs/eval/report.md, "Bangs are decided at high σ").
+  bool latent_loss_metric = false;
   LatentNormalizer latents;    // the map itself (measured at training, stored in latents.safetensors)
 };
 
