@@ -22,12 +22,12 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <map>
 #include <optional>
-#include <tuple>
 
 #include "haar/core/app.h"
 #include "haar/core/error.h"
@@ -42,6 +42,7 @@
 #include "haar/geometry/head_config.h"
 #include "haar/models/latent_map.h"
 #include "haar/models/unet.h"
+#include "haar/text/captions.h"
 
 using namespace haar;
 using torch::indexing::Slice;
@@ -425,38 +426,38 @@ void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>&
   if (u.texel_mlp_words > 0) print_cosines(prompts, c.context.narrow(2, u.context_dim, u.texel_mlp_words), c.mask, "word channels", false);
 }
 
-// The first caption that says what the forehead has, so that the re-sampling asks for the reference's
-// own bangs; the first caption when none does.
+// The first caption that mentions the bangs (as the caption parser reads it), so that the re-sampling
+// asks for the reference's own; the first caption when none does.
 std::string caption_naming_bangs(const std::vector<std::string>& captions) {
   for (const auto& c : captions)
-    if (c.find("bangs") != std::string::npos || c.find("fringe") != std::string::npos || c.find("forehead") != std::string::npos) return c;
+    if (parse_caption(c).bangs != 0) return c;
   return captions.front();
 }
 
-// One attribute for --class-means: its classes, a training caption per class that names only it, and
-// how a decoded map measures it.
+// One attribute for --class-means: a training caption per class that names only it, and the class of a
+// hairstyle's attributes (labelled or measured), as its index and as its name.
 struct ClassedAttribute {
   std::vector<std::string> captions;  // per class; class 0 is the one the shifts are taken from
   std::function<int(const HairAttributes&)> of;
+  std::function<std::string(const HairAttributes&)> name;
 };
 
 ClassedAttribute classed_attribute(const std::string& name) {
   if (name == "bangs")
     return {{"The hairstyle has no bangs.", "The hairstyle has blunt bangs.", "The hairstyle has side-swept bangs.",
              "The hairstyle has curtain bangs.", "The hairstyle has choppy bangs."},
-            [](const HairAttributes& a) { return static_cast<int>(a.bangs); }};
+            [](const HairAttributes& a) { return static_cast<int>(a.bangs); },
+            [](const HairAttributes& a) { return to_string(a.bangs); }};
   if (name == "length")
     return {{"The hair is a buzz cut.", "The hair is pixie length.", "The hair is ear-length.", "The hair is chin-length.",
              "The hair is neck-length.", "The hair is shoulder-length.", "The hair is armpit-length.", "The hair is mid-back length."},
-            [](const HairAttributes& a) { return static_cast<int>(a.length); }};
+            [](const HairAttributes& a) { return static_cast<int>(a.length); },
+            [](const HairAttributes& a) { return to_string(a.length); }};
   if (name == "texture")
     return {{"The hair is straight.", "The hair is wavy.", "The hair is curly.", "The hair is kinky."},
-            [](const HairAttributes& a) { return static_cast<int>(a.texture); }};
+            [](const HairAttributes& a) { return static_cast<int>(a.texture); },
+            [](const HairAttributes& a) { return to_string(a.texture); }};
   throw ConfigError("--class-means: unknown attribute '" + name + "'; use bangs, length or texture");
-}
-
-std::string measured_class(const std::string& name, const HairAttributes& a) {
-  return name == "bangs" ? to_string(a.bangs) : name == "length" ? to_string(a.length) : to_string(a.texture);
 }
 
 // What the model has learned of an attribute where the layout is decided (high σ, no signal left in
@@ -504,9 +505,8 @@ void print_class_means(DiffusionModel& model, const std::string& name, const tor
                 "data mean", "model", "CFG");
     for (std::size_t k = 0; k < K; ++k) {
       const torch::Tensor guided = uncond + cfg * (model_mean[k] - uncond);
-      const std::string data_says = measured_class(name, measure(data_mean[k]).attributes),
-                        model_says = measured_class(name, measure(model_mean[k]).attributes),
-                        cfg_says = measured_class(name, measure(guided).attributes);
+      const std::string data_says = attr.name(measure(data_mean[k]).attributes), model_says = attr.name(measure(model_mean[k]).attributes),
+                        cfg_says = attr.name(measure(guided).attributes);
       std::printf("%-34s %5zu", attr.captions[k].c_str(), count[k]);
       if (k == 0) {
         std::printf(" %10s %11s %7s %10s", "-", "-", "-", "-");
@@ -815,7 +815,8 @@ int main(int argc, char** argv) {
       // denoiser holds a fringe it is given, and from which σ_start it loses it.
       std::vector<std::int64_t> rows;
       std::vector<std::string> caps;
-      std::map<int, int> per_texture, per_bangs;
+      std::map<int, int> per_texture;
+      std::array<int, 5> per_bangs{};  // rows taken per kind of bangs
       for (std::size_t r = 0; r < labels.size(); ++r)
         if (labels[r] && per_texture[static_cast<int>(labels[r]->texture)]++ < 6) {
           rows.push_back(static_cast<std::int64_t>(r));
@@ -823,7 +824,8 @@ int main(int argc, char** argv) {
         }
       const std::size_t texture_rows = rows.size();
       for (std::size_t r = 0; r < labels.size(); ++r)
-        if (labels[r] && per_bangs[static_cast<int>(labels[r]->bangs)]++ < 6) {
+        if (labels[r] && per_bangs[static_cast<std::size_t>(labels[r]->bangs)] < 6) {
+          ++per_bangs[static_cast<std::size_t>(labels[r]->bangs)];
           rows.push_back(static_cast<std::int64_t>(r));
           caps.push_back(bangs_captions[r]);
         }
@@ -840,7 +842,11 @@ int main(int argc, char** argv) {
           texture_rows, steps, cfg);
       std::printf("%12s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "rms", "straight",
                   "wavy", "curly", "kinky");
-      std::vector<std::tuple<double, std::map<int, int>, std::map<int, int>>> bangs_table;  // σ_start, kept and any per kind
+      struct BangsRow {
+        double sigma;
+        std::array<int, 5> kept{}, any{};  // per kind: measured as the reference's kind, measured with a fringe
+      };
+      std::vector<BangsRow> bangs_table;
       for (double sigma : {0.0, 0.1, 0.5, 2.0, 8.0, 80.0}) {
         GenerateOptions o = g;
         o.sampler.sampler = Sampler::Euler;
@@ -853,21 +859,20 @@ int main(int argc, char** argv) {
             sigma > 0 ? sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu() : xs.cpu();
         int kept = 0;
         std::map<int, std::vector<float>> curv, noised;
-        std::map<int, int> bangs_kept, bangs_any;
+        BangsRow& bangs_row = bangs_table.emplace_back(BangsRow{sigma});
         for (std::size_t i = 0; i < rows.size(); ++i) {
           const auto row = static_cast<std::int64_t>(i);
           const AttributeMeasurement a = measure(out[row]);
           const HairAttributes& want = *labels[static_cast<std::size_t>(rows[i])];
           if (i >= texture_rows) {
-            bangs_kept[static_cast<int>(want.bangs)] += a.attributes.bangs == want.bangs;
-            bangs_any[static_cast<int>(want.bangs)] += a.attributes.bangs != Bangs::None;
+            bangs_row.kept[static_cast<std::size_t>(want.bangs)] += a.attributes.bangs == want.bangs;
+            bangs_row.any[static_cast<std::size_t>(want.bangs)] += a.attributes.bangs != Bangs::None;
             continue;
           }
           kept += a.attributes.texture == want.texture;
           curv[static_cast<int>(want.texture)].push_back(a.curvature);
           if (sigma <= 2) noised[static_cast<int>(want.texture)].push_back(measure(start[row].cpu()).curvature);
         }
-        bangs_table.emplace_back(sigma, std::move(bangs_kept), std::move(bangs_any));
         const torch::Tensor x_t = xs.slice(0, 0, static_cast<std::int64_t>(texture_rows)).cpu();
         const torch::Tensor out_t = out.slice(0, 0, static_cast<std::int64_t>(texture_rows));
         const double rms = ((out_t - x_t).pow(2) * m).sum().div(m.sum() * out_t.size(0) * C).sqrt().item<double>();
@@ -890,13 +895,13 @@ int main(int argc, char** argv) {
           "sigma_start");
       for (int k = 0; k < 5; ++k) std::printf(" %14s", to_string(static_cast<Bangs>(k)).c_str());
       std::printf("\n");
-      for (auto& [sigma, kept_by, any_by] : bangs_table) {
-        std::printf("%12.1f", sigma);
-        for (int k = 0; k < 5; ++k)
+      for (const BangsRow& row : bangs_table) {
+        std::printf("%12.1f", row.sigma);
+        for (std::size_t k = 0; k < 5; ++k)
           if (per_bangs[k] == 0)
             std::printf(" %14s", "-");
           else
-            std::printf(" %8d/%d,%d", kept_by[k], std::min(per_bangs[k], 6), any_by[k]);
+            std::printf(" %8d/%d,%d", row.kept[k], per_bangs[k], row.any[k]);
         std::printf("\n");
       }
     }
