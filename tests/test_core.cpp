@@ -1,7 +1,8 @@
-// Core: configs, atomic files, progress, RNG derivation, HDF5 helpers, safetensors, exit codes.
-#include <catch2/catch.hpp>
+// Core: configs, atomic files, logging, progress, RNG derivation, HDF5 helpers, safetensors, exit codes.
+#include <spdlog/spdlog.h>
 #include <torch/torch.h>
 
+#include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -10,6 +11,7 @@
 #include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
 #include "haar/core/hdf5_file.h"
+#include "haar/core/logging.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
@@ -252,4 +254,21 @@ TEST_CASE("HDF5 fp16 storage rounds to nearest, also across powers of two", "[co
     INFO(in[i]);
     CHECK(out[i] == want[i]);
   }
+}
+
+TEST_CASE("--log-file holds each info line as it is logged, bad levels and paths are ConfigErrors", "[core][logging]") {
+  const fs::path dir = test_dir("logging");
+  const auto previous = spdlog::default_logger();
+  init_logging("info", (dir / "run.log").string());
+  spdlog::info("step 7 of a run that is about to be killed");
+  spdlog::debug("below the level");
+  // Read while the logger is alive: a SIGKILL gives no chance to flush at exit.
+  const std::string text = read_text(dir / "run.log");
+  spdlog::set_default_logger(previous);
+  CHECK(text.find("step 7 of a run") != std::string::npos);
+  CHECK(text.find("below the level") == std::string::npos);
+  CHECK_THROWS_AS(init_logging("loud", ""), ConfigError);
+  write_text(dir / "a_file", "");
+  CHECK_THROWS_AS(init_logging("info", (dir / "a_file" / "run.log").string()), ConfigError);
+  spdlog::set_default_logger(previous);
 }

@@ -27,7 +27,9 @@ void init_logging(const std::string& level, const std::string& log_file) {
   auto logger = std::make_shared<spdlog::logger>("haar", sinks.begin(), sinks.end());
   logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
   logger->set_level(lvl);
-  logger->flush_on(spdlog::level::warn);
+  // Info and above reach the file as they are logged: a run killed mid-training keeps its log up to the kill,
+  // and `tail -f` on --log-file follows a background run. Log lines come seconds apart, so this costs nothing.
+  logger->flush_on(spdlog::level::info);
   spdlog::set_default_logger(logger);
 }
 
