@@ -32,6 +32,7 @@
 #include "haar/core/app.h"
 #include "haar/core/error.h"
 #include "haar/core/progress.h"
+#include "haar/core/rng.h"
 #include "haar/core/runtime.h"
 #include "haar/data/dataset.h"
 #include "haar/data/latent_store.h"
@@ -43,6 +44,7 @@
 #include "haar/models/latent_map.h"
 #include "haar/models/unet.h"
 #include "haar/text/captions.h"
+#include "haar/train/diffusion_training.h"
 
 using namespace haar;
 using torch::indexing::Slice;
@@ -566,6 +568,10 @@ int main(int argc, char** argv) {
                  "After the principal spectrum, run only the comparison of the model's high-σ predictions for captions naming one "
                  "attribute (bangs | length | texture) with the data's class means: has it learned what the prompt asks for?")
       ->check(CLI::IsMember({"bangs", "length", "texture"}));
+  bool jitter = false;
+  app.add_flag("--jitter", jitter,
+               "Take each reference's guide strands at random places in their cells, as training does (seeded by --seed), instead of "
+               "the first strand of each cell");
   std::vector<std::string> cosine_prompts;
   app.add_option("--prompt-cosines", cosine_prompts,
                  "Only print how alike the text encoder makes these prompts, each against each, and exit: the cosine of their mean "
@@ -591,16 +597,23 @@ int main(int argc, char** argv) {
     const torch::Tensor mask = store.map(0).mask.slice(0, 0, store.T(), k).slice(1, 0, store.T(), k);
 
     std::vector<torch::Tensor> maps;
+    torch::manual_seed(derive_seed(common.seed, "bench/jitter"));  // only --jitter draws in the loop below
     std::vector<std::string> captions, bangs_captions;
     std::vector<std::optional<HairAttributes>> labels;  // per row of X (records without captions are skipped)
     for (std::size_t i = 0; i < ds.size() && static_cast<int>(maps.size()) < hairstyles; ++i) {
       if (ds.record(i).captions.empty()) continue;
-      maps.push_back(norm.normalise(store.map(i).latents.slice(1, 0, store.T(), k).slice(2, 0, store.T(), k), mask));
+      const LatentMap full = store.map(i);
+      if (jitter) {
+        const auto [x0, m] = jitter_maps(full.latents.unsqueeze(0), full.mask, torch::randint(k * k, {1, P, P}, torch::kLong), P);
+        maps.push_back(norm.normalise(x0[0], m[0][0]));
+      } else {
+        maps.push_back(norm.normalise(full.latents.slice(1, 0, store.T(), k).slice(2, 0, store.T(), k), mask));
+      }
       captions.push_back(ds.record(i).captions.front());
       bangs_captions.push_back(caption_naming_bangs(ds.record(i).captions));
       labels.push_back(ds.record(i).attributes);
     }
-    const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell)
+    const torch::Tensor X = torch::stack(maps);  // [N, C, P, P] normalised guide maps (offset-0 strand of each cell, or --jitter)
     const std::int64_t C = X.size(1);
     const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
     const auto rows_of_texture = [&](int t) {
