@@ -552,6 +552,12 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
     for (const auto& [measured, n] : row.items()) all_cells += n.get<int>(), curly_row += asked == "curly" ? n.get<int>() : 0;
   CHECK(curly_row >= 2);
   CHECK(all_cells <= 6);
+  // Length too, counting only prompts that name one class: never more samples than were scored.
+  REQUIRE(j["faithfulness"]["confusion"].contains("length"));
+  int length_cells = 0;
+  for (const auto& [asked, row] : j["faithfulness"]["confusion"]["length"].items())
+    for (const auto& [measured, n] : row.items()) length_cells += n.get<int>();
+  CHECK(length_cells <= 6);
   // The synthetic references measure the length class they were grown with.
   CHECK(j["faithfulness"]["heldout_ceiling"]["stored"]["length_exact"].get<double>() == 1.0);
   CHECK(s.nna_latent >= 0.0);

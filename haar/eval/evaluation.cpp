@@ -248,6 +248,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   for (std::size_t p = 0; p < fp.size(); ++p)
     for (int k = 0; k < o.per_prompt; ++k) rows.push_back(fp[p]), owner.push_back(p);
   nlohmann::json per_prompt = nlohmann::json::array();
+  Confusion<LengthClass> length_confusion(all_length_classes());
   Confusion<Texture> texture_confusion(all_textures());
   Confusion<Bangs> bangs_confusion(all_bangs());
   if (!rows.empty()) {
@@ -256,6 +257,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const HairAttributes got = measure_attributes(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
+      length_confusion.add(said[owner[i]].length, got.length);
       texture_confusion.add(said[owner[i]].texture, got.texture);
       bangs_confusion.add(said[owner[i]].bangs, got.bangs);
       per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
@@ -325,9 +327,12 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                    {"candidates", o.candidates}, {"classifier_scale", o.sampling.guidance.scale},
                    {"texture_guidance", o.sampling.texture.scale}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
-  j["faithfulness"] = {{"heldout_phrasings", hj},     {"heldout_ceiling", {{"stored", ceiling_stored.json()}, {"decoded", ceiling_decoded.json()}}},
-                       {"user_prompts", user.json()}, {"confusion", {{"texture", texture_confusion.json()}, {"bangs", bangs_confusion.json()}}},
-                       {"prompts", n_heldout},        {"per_prompt", o.per_prompt},
+  j["faithfulness"] = {{"heldout_phrasings", hj},
+                       {"heldout_ceiling", {{"stored", ceiling_stored.json()}, {"decoded", ceiling_decoded.json()}}},
+                       {"user_prompts", user.json()},
+                       {"confusion", {{"length", length_confusion.json()}, {"texture", texture_confusion.json()}, {"bangs", bangs_confusion.json()}}},
+                       {"prompts", n_heldout},
+                       {"per_prompt", o.per_prompt},
                        {"samples", per_prompt}};
   j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_generated_raw", pen_raw}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
                        {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
@@ -361,6 +366,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
             << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
         if (!rows.empty())
           s << "Asked against measured, over every scored prompt (held-out and user) that names one value:\n\n"
+            << length_confusion.markdown("length") << "\n"
             << texture_confusion.markdown("texture") << "\n"
             << bangs_confusion.markdown("bangs") << "\n";
         s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
