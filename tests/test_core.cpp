@@ -256,7 +256,7 @@ TEST_CASE("HDF5 fp16 storage rounds to nearest, also across powers of two", "[co
   }
 }
 
-TEST_CASE("--log-file holds each info line as it is logged, bad levels and paths are ConfigErrors", "[core][logging]") {
+TEST_CASE("the log file holds each info line as it is logged, bad levels and paths are ConfigErrors", "[core][logging]") {
   const fs::path dir = test_dir("logging");
   const auto previous = spdlog::default_logger();
   init_logging("info", (dir / "run.log").string());
