@@ -256,7 +256,7 @@ TEST_CASE("HDF5 fp16 storage rounds to nearest, also across powers of two", "[co
   }
 }
 
-TEST_CASE("the log file holds each info line as it is logged, bad levels and paths are ConfigErrors", "[core][logging]") {
+TEST_CASE("the log file holds each info line as it is logged and the final error line, bad levels and paths are ConfigErrors", "[core][logging]") {
   const fs::path dir = test_dir("logging");
   const auto previous = spdlog::default_logger();
   init_logging("info", (dir / "run.log").string());
@@ -264,11 +264,18 @@ TEST_CASE("the log file holds each info line as it is logged, bad levels and pat
   spdlog::debug("below the level");
   // Read while the logger is alive: a SIGKILL gives no chance to flush at exit.
   const std::string text = read_text(dir / "run.log");
+  // A tool's final error line reaches the file too (run_app prints it on stderr outside the logger).
+  CLI::App app{"tool"};
+  const char* argv[] = {"tool"};
+  CHECK(run_app(app, 1, const_cast<char**>(argv), []() -> int { throw ConfigError("x.yaml: key 'stpes' is unknown"); }) == 2);
+  const std::string after = read_text(dir / "run.log");
   spdlog::set_default_logger(previous);
   CHECK(text.find("step 7 of a run") != std::string::npos);
   CHECK(text.find("below the level") == std::string::npos);
+  CHECK(after.find("tool: error: x.yaml: key 'stpes' is unknown") != std::string::npos);
   CHECK_THROWS_AS(init_logging("loud", ""), ConfigError);
   write_text(dir / "a_file", "");
   CHECK_THROWS_AS(init_logging("info", (dir / "a_file" / "run.log").string()), ConfigError);
+  init_logging("info", "");  // drops the test's file logger
   spdlog::set_default_logger(previous);
 }

@@ -105,6 +105,7 @@ int run_app(CLI::App& app, int argc, char** argv, const std::function<int()>& bo
     std::string msg;
     const int code = exit_code_for_current_exception(&msg);
     std::fprintf(stderr, "%s: error: %s\n", app.get_name().c_str(), msg.c_str());
+    log_error_to_file(app.get_name() + ": error: " + msg);
     return code;
   }
 }

@@ -10,6 +10,14 @@
 
 namespace haar {
 
+namespace {
+// The --log-file alone, for the error line that run_app prints outside the logger.
+std::shared_ptr<spdlog::logger>& file_logger() {
+  static std::shared_ptr<spdlog::logger> logger;
+  return logger;
+}
+}  // namespace
+
 void init_logging(const std::string& level, const std::string& log_file) {
   const spdlog::level::level_enum lvl = spdlog::level::from_str(level);
   // from_str maps anything unknown to "off"; only accept that when it was asked for.
@@ -17,12 +25,15 @@ void init_logging(const std::string& level, const std::string& log_file) {
     throw ConfigError("--log-level: unknown level '" + level + "' (use trace, debug, info, warn, error or off)");
   std::vector<spdlog::sink_ptr> sinks;
   sinks.push_back(std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  file_logger().reset();
   if (!log_file.empty()) {
     try {
       sinks.push_back(std::make_shared<spdlog::sinks::basic_file_sink_mt>(log_file, false));
     } catch (const spdlog::spdlog_ex& e) {
       throw ConfigError("--log-file: cannot open '" + log_file + "': " + e.what());
     }
+    file_logger() = std::make_shared<spdlog::logger>("haar-file", sinks.back());
+    file_logger()->set_pattern("[%H:%M:%S.%e] [%l] %v");
   }
   auto logger = std::make_shared<spdlog::logger>("haar", sinks.begin(), sinks.end());
   logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
@@ -31,6 +42,12 @@ void init_logging(const std::string& level, const std::string& log_file) {
   // and `tail -f` on --log-file follows a background run. Log lines come seconds apart, so this costs nothing.
   logger->flush_on(spdlog::level::info);
   spdlog::set_default_logger(logger);
+}
+
+void log_error_to_file(const std::string& line) {
+  if (!file_logger()) return;
+  file_logger()->error(line);
+  file_logger()->flush();
 }
 
 }  // namespace haar
