@@ -104,8 +104,9 @@ int run_app(CLI::App& app, int argc, char** argv, const std::function<int()>& bo
   } catch (...) {
     std::string msg;
     const int code = exit_code_for_current_exception(&msg);
-    std::fprintf(stderr, "%s: error: %s\n", app.get_name().c_str(), msg.c_str());
-    log_error_to_file(app.get_name() + ": error: " + msg);
+    const std::string line = app.get_name() + ": error: " + msg;
+    std::fprintf(stderr, "%s\n", line.c_str());
+    log_error_to_file(line);
     return code;
   }
 }

@@ -32,8 +32,8 @@ void init_logging(const std::string& level, const std::string& log_file) {
     } catch (const spdlog::spdlog_ex& e) {
       throw ConfigError("--log-file: cannot open '" + log_file + "': " + e.what());
     }
+    // Shares the file sink, whose format the main logger's set_pattern below sets.
     file_logger() = std::make_shared<spdlog::logger>("haar-file", sinks.back());
-    file_logger()->set_pattern("[%H:%M:%S.%e] [%l] %v");
   }
   auto logger = std::make_shared<spdlog::logger>("haar", sinks.begin(), sinks.end());
   logger->set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
