@@ -55,6 +55,8 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_dir, "Model directory (train_diffusion's run/model)")->capture_default_str();
   auto* n_opt = app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
   CLI::Option* cfg_opt = add_cfg_option(app, cfg);
+  double prior_cfg = 1.0;
+  CLI::Option* prior_cfg_opt = add_prior_cfg_option(app, prior_cfg);
   app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
@@ -159,6 +161,7 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
+    g.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale());
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
@@ -182,6 +185,7 @@ int main(int argc, char** argv) {
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
                                                 {"cfg", fmt::format("{}", g.cfg_scale)},
+                                                {"prior_cfg", g.prior_cfg_scale ? fmt::format("{}", *g.prior_cfg_scale) : "cfg"},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
                                                 {"classifier_scale", fmt::format("{}", g.guidance.scale)},
                                                 {"texture_guidance", fmt::format("{}", g.texture.scale)}});

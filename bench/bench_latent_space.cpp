@@ -495,6 +495,25 @@ void print_class_means(DiffusionModel& model, const std::string& name, const tor
       "\n%s where the layout is decided: mean of D over %d pure-noise inputs against the data's class means\n"
       "(whitened units: the norm of a texel's 64 channels, RMS over in-scalp texels; shift = class minus the first class)\n",
       name.c_str(), draws);
+  // One table: the data's class shifts against those of `means` (one per class), decoded beside `uncond` + CFG.
+  const auto table = [&](const std::vector<torch::Tensor>& means, const torch::Tensor& uncond) {
+    std::printf("%-34s %5s %10s %11s %7s %10s | decoded: %-10s %-10s %-10s\n", "caption", "n", "data shift", "model shift", "cosine", "projection",
+                "data mean", "model", "CFG");
+    for (std::size_t k = 0; k < K; ++k) {
+      const torch::Tensor guided = uncond + cfg * (means[k] - uncond);
+      const std::string data_says = attr.name(measure(data_mean[k]).attributes), model_says = attr.name(measure(means[k]).attributes),
+                        cfg_says = attr.name(measure(guided).attributes);
+      std::printf("%-34s %5zu", attr.captions[k].c_str(), count[k]);
+      if (k == 0) {
+        std::printf(" %10s %11s %7s %10s", "-", "-", "-", "-");
+      } else {
+        const torch::Tensor d = (data_mean[k] - data_mean[0]).unsqueeze(0), e = (means[k] - means[0]).unsqueeze(0);
+        const double dd = dot(d, d), ee = dot(e, e), de = dot(d, e);
+        std::printf(" %10.3f %11.3f %7.3f %10.3f", rms(d), rms(e), de / std::sqrt(dd * ee + 1e-30), de / (dd + 1e-30));
+      }
+      std::printf(" |          %-10s %-10s %-10s\n", data_says.c_str(), model_says.c_str(), cfg_says.c_str());
+    }
+  };
   for (double sigma : {80.0, 8.0, 2.0}) {
     const torch::Tensor x = sigma * noise, sig = torch::full({draws}, sigma, noise.options());
     std::vector<torch::Tensor> model_mean(K);
@@ -503,23 +522,17 @@ void print_class_means(DiffusionModel& model, const std::string& name, const tor
     const torch::Tensor uncond = model.net()->denoise(x, sig, null_condition(draws, model.context_dim(), device)).mean(0).cpu();
     std::printf("\nsigma %.0f: the model's unconditional mean is RMS %.3f from the data's mean (whose own RMS is %.3f)\n", sigma,
                 rms((uncond - X.mean(0)).unsqueeze(0)), rms(X.mean(0).unsqueeze(0)));
-    std::printf("%-34s %5s %10s %11s %7s %10s | decoded: %-10s %-10s %-10s\n", "caption", "n", "data shift", "model shift", "cosine", "projection",
-                "data mean", "model", "CFG");
-    for (std::size_t k = 0; k < K; ++k) {
-      const torch::Tensor guided = uncond + cfg * (model_mean[k] - uncond);
-      const std::string data_says = attr.name(measure(data_mean[k]).attributes), model_says = attr.name(measure(model_mean[k]).attributes),
-                        cfg_says = attr.name(measure(guided).attributes);
-      std::printf("%-34s %5zu", attr.captions[k].c_str(), count[k]);
-      if (k == 0) {
-        std::printf(" %10s %11s %7s %10s", "-", "-", "-", "-");
-      } else {
-        const torch::Tensor d = (data_mean[k] - data_mean[0]).unsqueeze(0), e = (model_mean[k] - model_mean[0]).unsqueeze(0);
-        const double dd = dot(d, d), ee = dot(e, e), de = dot(d, e);
-        std::printf(" %10.3f %11.3f %7.3f %10.3f", rms(d), rms(e), de / std::sqrt(dd * ee + 1e-30), de / (dd + 1e-30));
-      }
-      std::printf(" |          %-10s %-10s %-10s\n", data_says.c_str(), model_says.c_str(), cfg_says.c_str());
-    }
+    table(model_mean, uncond);
   }
+  if (!model.net()->prior) return;
+  // The prior mean alone (model.prior), what D tends to at σ → ∞ when the U-Net's part averages to zero.
+  auto& prior = *model.net()->prior;
+  const auto mu = [&](const TextCondition& c) { return prior.forward(c.context, c.mask)[0].cpu(); };
+  std::vector<torch::Tensor> prior_mean(K);
+  for (std::size_t k = 0; k < K; ++k) prior_mean[k] = mu(model.encode({attr.captions[k]}));
+  const torch::Tensor uncond = mu(null_condition(1, model.context_dim(), device));
+  std::printf("\nthe prior mean mu(c) alone: its unconditional mean is RMS %.3f from the data's mean\n", rms((uncond - X.mean(0)).unsqueeze(0)));
+  table(prior_mean, uncond);
 }
 
 }  // namespace

@@ -87,3 +87,45 @@ TEST_CASE("denoiser: a loss metric maps F − T per texel before squaring, and l
   CHECK(!haar::HaarDiffusion(config(""), 10)->config().denoiser.metric.defined());
   CHECK_THROWS_WITH(config("denoiser: {loss_metric: raw}\n"), Catch::Contains("m.yaml") && Catch::Contains("loss_metric"));
 }
+
+TEST_CASE("denoiser: with a data mean μ it is EDM's preconditioning centred on μ, and a fresh prior mean starts at its mean map",
+          "[diffusion][denoiser]") {
+  torch::manual_seed(5);
+  haar::UNet unet(tiny());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({2, 4, 8, 8}), sigma = torch::tensor({0.3f, 40.f}), ctx = torch::randn({2, 1, 8});
+  const torch::Tensor mu = torch::randn({2, 4, 8, 8});
+  const haar::DenoiserOptions o;
+  // An untrained U-Net (zero output) is the exact posterior mean of x0 ~ N(μ, σ_d²): μ + c_skip·(x − μ).
+  for (int b = 0; b < 2; ++b) {
+    const double s = sigma[b].item<double>(), skip = haar::edm::c_skip(s, 0.5);
+    const torch::Tensor d = haar::denoise(*unet, x, sigma, ctx, {}, o, mu).select(0, b);
+    CHECK(torch::allclose(d, mu[b] + skip * (x[b] - mu[b]), 1e-5, 1e-5));
+  }
+  // With weights, D = μ + c_skip·(x − μ) + c_out·F(c_in·x): F reads x itself, as without a mean.
+  for (auto& p : unet->parameters()) p.normal_(0, 0.05);
+  const torch::Tensor plain = haar::denoise(*unet, x, sigma, ctx, {}, o);
+  const torch::Tensor skip = (0.25 / (sigma.pow(2) + 0.25)).view({-1, 1, 1, 1});  // c_skip = σ_d² / (σ² + σ_d²)
+  CHECK(torch::allclose(haar::denoise(*unet, x, sigma, ctx, {}, o, mu), plain + (1 - skip) * mu, 1e-5, 1e-5));
+  // The loss is the x0-space form around the same D (soft-min-SNR: mean[(D − x0)²] / (σ² + σ_d²)).
+  const torch::Tensor x0 = torch::randn({2, 4, 8, 8}), n = torch::randn({2, 4, 8, 8});
+  const torch::Tensor D = haar::denoise(*unet, x0 + sigma.view({-1, 1, 1, 1}) * n, sigma, ctx, {}, o, mu);
+  const torch::Tensor per = (D - x0).pow(2).flatten(1).mean(1) / (sigma.pow(2) + 0.25);
+  CHECK(haar::denoiser_loss(*unet, x0, n, sigma, ctx, {}, {}, o, mu).item<double>() == Approx(per.mean().item<double>()).epsilon(1e-4));
+
+  haar::PriorMeanOptions po;
+  po.rank = 3;
+  haar::PriorMean prior(po, 8, 4, 8);
+  const torch::Tensor mean = torch::randn({4, 8, 8});
+  prior->set_mean(mean);
+  const torch::Tensor m = prior->forward(torch::randn({2, 5, 8}), torch::ones({2, 5}, torch::kBool));
+  REQUIRE(m.sizes() == torch::IntArrayRef({2, 4, 8, 8}));
+  CHECK(torch::equal(m[0], mean));
+  CHECK(torch::equal(m[1], mean));
+  CHECK_THROWS_WITH(prior->set_mean(torch::zeros({4, 4, 4})), Catch::Contains("[4, 8, 8]"));
+  // Its loss averages over every element, off-scalp ones as zeros, like the denoising loss.
+  const torch::Tensor mask = torch::zeros({2, 1, 8, 8}, torch::kBool).index_put_({torch::indexing::Slice(), 0, 0, 0}, true);
+  const torch::Tensor target = torch::randn({2, 4, 8, 8});
+  const double expected = (target - m).select(2, 0).select(2, 0).pow(2).sum().item<double>() / (2 * 4 * 64);
+  CHECK(haar::prior_mean_loss(target, m, mask).item<double>() == Approx(expected).epsilon(1e-5));
+}

@@ -17,6 +17,7 @@
 #include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edit.h"
+#include "haar/diffusion/edm.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
@@ -66,6 +67,17 @@ preview: {prompts: [long hair, short hair], steps: 3, cfg_scale: 2.5}
     config = haar::read_diffusion_training_config(root);
   }
 };
+
+// The first line of a run's metrics.jsonl that logs a training step.
+nlohmann::json first_training_log(const fs::path& file) {
+  std::ifstream log(file);
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.contains("loss")) return j;
+  }
+  FAIL("no training step logged in " << file);
+  return {};
+}
 
 }  // namespace
 
@@ -419,6 +431,77 @@ TEST_CASE("init_from warm-starts a run from a model directory and may add a texe
   warm.init_from = (t.dir / "nowhere").string();
   CHECK_THROWS_WITH(haar::train_diffusion(warm, t.dir / "nowhere_run", false, torch::kCPU), Catch::Contains("model.yaml"));
   CHECK(!fs::exists(t.dir / "nowhere_run"));
+}
+
+TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then the full objective trains around it", "[diffusion][train]") {
+  TinyRun t("diffusion_prior", 4);
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  const fs::path source = t.run / "model";
+  haar::DiffusionTrainingConfig stage1 = t.config;
+  stage1.init_from = source.string();
+  stage1.model.prior.rank = 4;
+  stage1.model.prior.width = 16;
+  stage1.prior_only = true;
+  stage1.train.steps = 8;
+  REQUIRE(haar::train_diffusion(stage1, t.dir / "stage1", false, torch::kCPU));
+  const auto before = haar::read_safetensors(source / "diffusion.safetensors");
+  const auto after = haar::read_safetensors(t.dir / "stage1" / "model" / "diffusion.safetensors");
+  // The U-Net is never evaluated, so it stays the source's exactly; the prior and the text encoder train.
+  for (const auto& [name, tensor] : before)
+    if (name.rfind("unet.", 0) == 0) {
+      INFO(name);
+      CHECK(torch::equal(tensor, after.at(name)));
+    }
+  CHECK(after.at("prior.basis").sizes() == torch::IntArrayRef({4, 16, 8, 8}));
+  CHECK(after.at("prior.basis").abs().max().item<float>() > 0.f);  // trained from zero
+  CHECK(!torch::equal(before.at("text.token_embedding.weight"), after.at("text.token_embedding.weight")));
+  const nlohmann::json metrics = first_training_log(t.dir / "stage1" / "metrics.jsonl");
+  CHECK(metrics.contains("prior"));
+  CHECK(!metrics.contains("denoising"));
+
+  haar::DiffusionModel model(t.dir / "stage1" / "model", torch::kCPU);
+  CHECK(model.config().prior.rank == 4);
+  const haar::TextCondition c = model.encode({"long hair", "short hair"});
+  const torch::Tensor mu = model.net()->prior->forward(c.context, c.mask);
+  CHECK(!torch::allclose(mu[0], mu[1]));  // the prompt moves the mean
+  haar::GenerateOptions g;
+  g.steps = 3;
+  CHECK(haar::sample_latents(*model.net(), c, {0, 1}, g).sizes() == torch::IntArrayRef({2, 16, 8, 8}));
+  // One Euler step returns D_guided(x_T, σ_max) itself; the prior mean's own guidance scale adds
+  // (1 − c_skip)·(s_prior − s)·(μ_c − μ_u) to it, and equal scales are plain CFG.
+  g.steps = 1;
+  g.sampler.sampler = haar::Sampler::Euler;
+  g.cfg_scale = 3.0;
+  const torch::Tensor plain = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  g.prior_cfg_scale = 3.0;
+  CHECK(torch::equal(haar::sample_latents(*model.net(), c, {0, 1}, g), plain));
+  g.prior_cfg_scale = 1.0;
+  const torch::Tensor apart = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  torch::Tensor mu_u;
+  {
+    torch::NoGradGuard no_grad;
+    const haar::TextCondition null = haar::null_condition(1, model.context_dim());
+    mu_u = model.net()->prior->forward(null.context, null.mask);
+  }
+  const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
+  CHECK(torch::allclose(apart - plain, (1 - skip) * (1.0 - 3.0) * (mu.detach() - mu_u), 1e-4, 1e-4));
+
+  // Stage 2 starts from stage 1's prior (not re-initialised) and logs both terms.
+  haar::DiffusionTrainingConfig stage2 = stage1;
+  stage2.init_from = (t.dir / "stage1" / "model").string();
+  stage2.prior_only = false;
+  stage2.train.steps = 2;
+  stage2.train.lr = 1e-12;
+  REQUIRE(haar::train_diffusion(stage2, t.dir / "stage2", false, torch::kCPU));
+  const auto last = haar::read_safetensors(t.dir / "stage2" / "model" / "diffusion.safetensors");
+  CHECK((last.at("prior.mean") - after.at("prior.mean")).abs().max().item<float>() < 1e-6f);
+  const nlohmann::json metrics2 = first_training_log(t.dir / "stage2" / "metrics.jsonl");
+  CHECK(metrics2.contains("prior"));
+  CHECK(metrics2.contains("denoising"));
+
+  haar::ConfigReader no_prior =
+      haar::ConfigReader::from_string("data: {dataset: x.h5}\nmodel: {unet: {context_dim: 256}}\nobjective: prior_mean\n", "p.yaml");
+  CHECK_THROWS_WITH(haar::read_diffusion_training_config(no_prior), Catch::Contains("p.yaml") && Catch::Contains("model.prior.rank"));
 }
 
 TEST_CASE("walk_evenness: the path, its largest step and that step's share", "[diffusion][edit]") {

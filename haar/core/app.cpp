@@ -36,17 +36,36 @@ void add_precision_option(CLI::App& app, std::string& precision) {
       ->capture_default_str();
 }
 
+namespace {
+
+// A scale whose default is the model's own (model.yaml `sampling`), so the help shows no number.
+CLI::Option* add_model_scale_option(CLI::App& app, const std::string& name, double& value, const std::string& help) {
+  return app.add_option(name, value, help)->default_str("");
+}
+
+}  // namespace
+
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg) {
-  return app
-      .add_option("--cfg", cfg,
-                  "Classifier-free guidance scale (1 = conditional, 0 = unconditional); default: the model's own, model.yaml "
-                  "sampling.cfg_scale (1.5 where it has none)")
-      ->default_str("");
+  return add_model_scale_option(app, "--cfg", cfg,
+                                "Classifier-free guidance scale (1 = conditional, 0 = unconditional); default: the model's own, model.yaml "
+                                "sampling.cfg_scale (1.5 where it has none)");
 }
 
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale) {
   if (flag.count()) return given;
   spdlog::info("CFG {} (the model's sampling.cfg_scale)", model_scale);
+  return model_scale;
+}
+
+CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale) {
+  return add_model_scale_option(app, "--prior-cfg", scale,
+                                "Guidance scale of the prior mean's share of the denoised estimate (models with model.prior; 1 = its "
+                                "conditional mean unguided); default: the model's sampling.prior_cfg_scale, else --cfg (plain CFG)");
+}
+
+std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale) {
+  if (flag.count()) return given;
+  if (model_scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
   return model_scale;
 }
 

@@ -3,9 +3,9 @@
 // --log-file) and one entry point that turns exceptions into a one-line error and an exit code:
 //   0 ok · 1 unexpected error · 2 bad config/flag · 3 unreadable/unwritable file · 4 bad shapes/data.
 #include <CLI/CLI.hpp>
-
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 namespace haar {
@@ -35,6 +35,10 @@ void add_precision_option(CLI::App& app, std::string& precision);
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
 // The scale to sample with: the flag's value where given, else the model's (logged as such).
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
+// --prior-cfg: the guidance on a prior mean (GenerateOptions::prior_cfg_scale), resolved like --cfg from
+// the model's sampling.prior_cfg_scale; unset where neither gives one (plain CFG).
+CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale);
+std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);

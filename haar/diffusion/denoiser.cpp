@@ -34,17 +34,19 @@ torch::Tensor loss_weights(const torch::Tensor& sigma, const DenoiserOptions& o)
 }  // namespace
 
 torch::Tensor denoise(UNetImpl& unet, const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
-                      const torch::Tensor& context_mask, const DenoiserOptions& o) {
+                      const torch::Tensor& context_mask, const DenoiserOptions& o, const torch::Tensor& mean) {
   const EdmScalings k = scalings(sigma, o.sigma_data);
-  return k.skip * x + k.out * unet.forward(k.in * x, sigma, context, context_mask);
+  const torch::Tensor f = k.out * unet.forward(k.in * x, sigma, context, context_mask);
+  if (!mean.defined()) return k.skip * x + f;
+  return mean + k.skip * (x - mean) + f;
 }
 
 torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
-                            const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask,
-                            const DenoiserOptions& o) {
+                            const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask, const DenoiserOptions& o,
+                            const torch::Tensor& mean) {
   const EdmScalings k = scalings(sigma, o.sigma_data);
   const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
-  const torch::Tensor target = (x0 - k.skip * noised) / k.out;
+  const torch::Tensor target = mean.defined() ? (x0 - mean.detach() - k.skip * (noised - mean.detach())) / k.out : (x0 - k.skip * noised) / k.out;
   torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
   if (o.metric.defined()) diff = torch::einsum("bchw,cd->bdhw", {diff, o.metric.to(diff.device(), diff.scalar_type())});
   if (mask.defined()) diff = diff * mask.to(diff.dtype());

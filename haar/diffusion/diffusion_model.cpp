@@ -80,6 +80,7 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.whiten_floor = l.get_in_range("whiten_floor", m.whiten_floor, 0.0, 1.0);
     l.finish();
   }
+  m.prior = read_prior_mean_options(c.section("prior"));
   if (m.unet.in_channels != m.unet.out_channels) c.fail("unet", "in_channels and out_channels must both be the VAE's latent size");
   const int levels = static_cast<int>(m.unet.channel_mult.size());
   if (m.guide_resolution % (1 << (levels - 1)))
@@ -123,6 +124,10 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   d["weighting"] = kWeightings[static_cast<std::size_t>(m.denoiser.weighting)];
   d["min_snr_gamma"] = m.denoiser.min_snr_gamma;
   d["loss_metric"] = m.latent_loss_metric ? "latent" : "normalised";
+  YAML::Node p = root["prior"];
+  p["rank"] = m.prior.rank;
+  p["width"] = m.prior.width;
+  p["loss_weight"] = m.prior.loss_weight;
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
   l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
@@ -140,6 +145,7 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
     config_.denoiser.metric = c.latents.inverse * c.latent_scale;
   }
   unet = register_module("unet", UNet(c.unet));
+  if (c.prior.rank > 0) prior = register_module("prior", PriorMean(c.prior, c.unet.condition_dim(), c.unet.in_channels, c.guide_resolution));
   if (c.text == TextSource::Transformer) {
     TextTransformerOptions o = c.transformer;
     o.vocab_size = vocab_size;
@@ -152,12 +158,26 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
 }
 
 torch::Tensor HaarDiffusionImpl::denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c) {
-  return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser);
+  const torch::Tensor mean = prior ? prior->forward(c.context, c.mask) : torch::Tensor();
+  return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser, mean);
 }
 
-torch::Tensor HaarDiffusionImpl::loss(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
-                                      const TextCondition& c, const torch::Tensor& mask) {
-  return denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser);
+DiffusionLoss HaarDiffusionImpl::losses(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma, const TextCondition& c,
+                                        const torch::Tensor& mask, bool prior_only) {
+  if (prior_only && !prior) throw ConfigError("training only the prior mean needs one: set model.prior.rank > 0");
+  DiffusionLoss l;
+  torch::Tensor mean;
+  if (prior) {
+    mean = prior->forward(c.context, c.mask);
+    l.prior = prior_mean_loss(x0, mean, mask);
+  }
+  if (prior_only) {
+    l.total = l.prior;
+    return l;
+  }
+  l.denoising = denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser, mean);
+  l.total = prior ? l.denoising + config_.prior.loss_weight * l.prior : l.denoising;
+  return l;
 }
 
 TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPieceTokenizer& tokenizer,
@@ -174,6 +194,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   config_ = read_diffusion_model_config(root.section("model", true));
   ConfigReader sampling = root.section("sampling");
   cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
+  if (sampling.has("prior_cfg_scale")) prior_cfg_scale_ = sampling.get_in_range("prior_cfg_scale", 1.0, -100.0, 100.0);
   sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {

@@ -14,11 +14,13 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "haar/diffusion/denoiser.h"
 #include "haar/diffusion/latent_normalizer.h"
+#include "haar/models/prior_mean.h"
 #include "haar/models/strand_vae.h"
 #include "haar/models/unet.h"
 #include "haar/text/text_condition.h"
@@ -51,6 +53,7 @@ struct DiffusionModelConfig {
   // (a strand's length and direction) keep their size. Whitening weighs every direction alike and thereby
   // cuts the reward for bangs 7× (docs/eval/report.md, "Bangs are decided at high σ").
   bool latent_loss_metric = false;
+  PriorMeanOptions prior;      // the text-conditioned data mean (prior_mean.h); rank 0 = none
   LatentNormalizer latents;    // the map itself (measured at training, stored in latents.safetensors)
 };
 
@@ -59,19 +62,31 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader section);
 // The `model:` section as YAML (what model.yaml stores).
 std::string diffusion_model_yaml(const DiffusionModelConfig& c);
 
-// The trainable network: U-Net plus, for the transformer source, the jointly trained text encoder.
+// The training loss and its terms: `denoising`, the masked, weighted EDM loss (denoiser.h), and `prior`,
+// the prior mean's regression loss (prior_mean.h; undefined without a prior mean);
+// total = denoising + prior.loss_weight·prior. `prior_only` skips the U-Net: total = the prior term.
+struct DiffusionLoss {
+  torch::Tensor total, denoising, prior;
+};
+
+// The trainable network: U-Net plus, for the transformer source, the jointly trained text encoder, and
+// optionally the prior mean.
 class HaarDiffusionImpl : public torch::nn::Module {
  public:
   HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t vocab_size);
   UNet unet{nullptr};
   TextTransformer text{nullptr};
+  PriorMean prior{nullptr};
   const DiffusionModelConfig& config() const { return config_; }
 
   // D(x; σ, c) for x [B, C, P, P] (normalised latents), sigma [B].
   torch::Tensor denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c);
-  // The masked, weighted EDM loss (denoiser.h).
+  DiffusionLoss losses(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma, const TextCondition& c,
+                       const torch::Tensor& mask, bool prior_only = false);
   torch::Tensor loss(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma, const TextCondition& c,
-                     const torch::Tensor& mask);
+                     const torch::Tensor& mask) {
+    return losses(x0, noise, sigma, c, mask).total;
+  }
 
  private:
   DiffusionModelConfig config_;
@@ -101,6 +116,9 @@ class DiffusionModel {
   // The guidance scale the model is meant to be sampled with (model.yaml `sampling.cfg_scale`; 1.5,
   // the reference's, for directories written before the key existed).
   double cfg_scale() const { return cfg_scale_; }
+  // The prior mean's guidance scale it is meant to be sampled with (`sampling.prior_cfg_scale`,
+  // GenerateOptions::prior_cfg_scale; unset where absent).
+  std::optional<double> prior_cfg_scale() const { return prior_cfg_scale_; }
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
@@ -110,6 +128,7 @@ class DiffusionModel {
   std::filesystem::path dir_;
   DiffusionModelConfig config_;
   double cfg_scale_ = 1.5;
+  std::optional<double> prior_cfg_scale_;
   torch::Device device_;
   HaarDiffusion net_{nullptr};
   StrandVAE vae_{nullptr};

@@ -20,17 +20,24 @@ namespace haar {
 namespace {
 
 // Guided D(x; σ) for the rows of `c`, cond and uncond in one batch; counts evaluations into `done`.
-DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, double cfg_scale, std::int64_t& done, std::int64_t total,
+DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, const GenerateOptions& o, std::int64_t& done, std::int64_t total,
                           const SampleProgressFn& progress) {
   const TextCondition pair = concat_conditions({c, null_condition(c.batch(), c.dim(), c.context.device())});
-  return classifier_free_guidance(
+  DenoiseFn guided = classifier_free_guidance(
       [&net, pair, &done, total, progress, b = c.batch()](const torch::Tensor& x2, double sigma) {
         const torch::Tensor d = net.denoise(x2, torch::full({x2.size(0)}, sigma, x2.options()), pair);
         done += b;
         if (progress) progress(done, total);
         return d;
       },
-      cfg_scale);
+      o.cfg_scale);
+  if (!net.prior || !o.prior_cfg_scale || *o.prior_cfg_scale == o.cfg_scale) return guided;
+  // The prior mean's guidance, set apart from the U-Net's: the conditions are fixed, so μ is computed once.
+  const torch::Tensor mu = net.prior->forward(pair.context, pair.mask);
+  const torch::Tensor shift = (*o.prior_cfg_scale - o.cfg_scale) * (mu.narrow(0, 0, c.batch()) - mu.narrow(0, c.batch(), c.batch()));
+  return [guided = std::move(guided), shift, sd = net.config().denoiser.sigma_data](const torch::Tensor& x, double sigma) {
+    return guided(x, sigma) + (1.0 - edm::c_skip(sigma, sd)) * shift;
+  };
 }
 
 }  // namespace
@@ -67,7 +74,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
       return torch::stack(rows).to(device);
     };
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
-    DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o.cfg_scale, done, total, progress);
+    DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o, done, total, progress);
     if (o.guidance.active()) denoise = attribute_guided(std::move(denoise), o.guidance, allowed.slice(0, start, stop).to(device));
     if (o.texture.active()) denoise = texture_guided(std::move(denoise), o.texture, texture_targets(allowed.slice(0, start, stop)));
     // Drawn even when `initial` replaces it, so the ancestral noise that follows is the same either way.
@@ -83,7 +90,7 @@ torch::Tensor invert_latents(HaarDiffusionImpl& net, const torch::Tensor& x0, co
     throw ShapeError("invert_latents: latents " + c10::str(x0.sizes()) + " must be [" + std::to_string(cond.batch()) + ", C, P, P]");
   torch::InferenceMode inference;
   std::int64_t done = 0;
-  const DenoiseFn denoise = guided_denoiser(net, cond, o.cfg_scale, done, 0, {});
+  const DenoiseFn denoise = guided_denoiser(net, cond, o, done, 0, {});
   return invert(denoise, x0.to(cond.context.device()), edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho));
 }
 

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "haar/diffusion/attribute_guidance.h"
@@ -26,6 +27,10 @@ struct GenerateOptions {
   double sigma_min = 0.01, sigma_max = 80.0, rho = 7.0;
   SamplerOptions sampler;
   double cfg_scale = 1.5;
+  // Guidance on the prior mean's share of D, (1 − c_skip)·μ (model.prior): where it differs from cfg_scale,
+  // D_guided + (1 − c_skip)·(s_prior − s)·(μ_c − μ_u). μ_c is already the data's conditional mean, so 1
+  // keeps it as it is while the U-Net's part is guided at cfg_scale. Unset (or no prior): plain CFG.
+  std::optional<double> prior_cfg_scale;
   std::uint64_t seed = 0;
   int batch = 8;  // samples denoised together (each is two rows with CFG)
   AttributeGuidance guidance;  // classifier guidance on top of CFG (attribute_guidance.h); off by default

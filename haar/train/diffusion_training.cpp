@@ -136,7 +136,12 @@ bool same_tensors(const TensorMap& a, const TensorMap& b) {
 // latent space and its vocabulary (the rows of its token embedding), which it writes into c.model. Returns
 // the new model's initial weights: the source's, plus fresh ones for modules the configured model adds.
 // Everything is checked here, before the run directory is written.
-TensorMap warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store) {
+struct WarmStart {
+  TensorMap state;          // empty = no warm start
+  bool fresh_prior = true;  // the prior mean (if configured) is new: it starts at the data mean
+};
+
+WarmStart warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store) {
   DiffusionModel source(c.init_from, torch::kCPU);
   const DiffusionModelConfig& s = source.config();
   if (s.normalization != c.model.normalization || s.text != c.model.text || s.guide_resolution != c.model.guide_resolution)
@@ -154,7 +159,25 @@ TensorMap warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store)
   const std::vector<std::string> fresh = restore_state_keeping_new(*net, from, source.dir() / "diffusion.safetensors");
   spdlog::info("warm start from {}: {} tensors copied, {} newly initialised{}{}", c.init_from, from.size(), fresh.size(),
                fresh.empty() ? "" : ", e.g. ", fresh.empty() ? "" : fresh.front());
-  return named_state(*net);
+  return {named_state(*net), std::find(fresh.begin(), fresh.end(), "prior.mean") != fresh.end()};
+}
+
+// The data's per-texel mean of the normalised guide maps, jittered as training draws them: where a fresh
+// prior mean starts, so that its basis has only the conditional shifts to learn.
+torch::Tensor data_mean_map(const torch::Tensor& maps, const torch::Tensor& mask, const LatentNormalizer& n, int P, std::uint64_t seed) {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(seed);  // each training step reseeds for itself
+  const std::int64_t N = maps.size(0), k = mask.size(0) / P;
+  torch::Tensor sum, count;
+  for (std::int64_t s = 0; s < N; s += 256) {
+    const std::int64_t e = std::min(N, s + 256);
+    const auto [x0, m] = jitter_maps(maps.slice(0, s, e), mask, torch::randint(k * k, {e - s, P, P}, torch::kLong), P);
+    const torch::Tensor mf = m.to(torch::kFloat);
+    const torch::Tensor x = n.normalise(x0.to(torch::kFloat), m) * mf;
+    sum = sum.defined() ? sum + x.sum(0) : x.sum(0);
+    count = count.defined() ? count + mf.sum(0) : mf.sum(0);
+  }
+  return sum / count.clamp_min(1.0);
 }
 
 }  // namespace
@@ -167,6 +190,8 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   c.preview = read_preview_config(root.section("preview"));
   c.head = read_head_config(root.section("head"));
   c.init_from = root.get<std::string>("init_from", "");
+  c.prior_only = root.get_choice("objective", "denoise", {"denoise", "prior_mean"}) == "prior_mean";
+  if (c.prior_only && c.model.prior.rank <= 0) root.fail("objective", "prior_mean trains the prior mean: set model.prior.rank > 0");
   root.finish();
   c.resolved_yaml = root.resolved_yaml();
   return c;
@@ -245,7 +270,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const LatentStore& store = *store_ptr;
   const int T = store.T();
 
-  const TensorMap warm = c.init_from.empty() ? TensorMap{} : warm_start_state(c, store);
+  const WarmStart warm = c.init_from.empty() ? WarmStart{} : warm_start_state(c, store);
   start_run_dir(run_dir, c.resolved_yaml);
   const SplitMaps train = load_split(dataset, store, Split::Train, c.data.max_train_hairstyles);
   const SplitMaps val = load_split(dataset, store, Split::Val, c.data.max_val_hairstyles);
@@ -261,7 +286,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   {
     const torch::Tensor texels = in_scalp_latents(train.maps, mask);
     if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / texels.std().item<double>();
-    if (warm.empty())
+    if (warm.state.empty())
       c.model.latents = c.model.normalization == LatentNormalization::Whiten
                             ? LatentNormalizer::whiten(texels, c.model.denoiser.sigma_data, c.model.whiten_floor)
                             : LatentNormalizer::scale(store.channels(), c.model.latent_scale);
@@ -270,11 +295,15 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
                val.maps.defined() ? val.maps.size(0) : 0, T, P, P, c.model.latent_scale,
                c.model.normalization == LatentNormalization::Whiten ? ", whitened" : "");
 
+  const torch::Tensor prior_mean_init = c.model.prior.rank > 0 && warm.fresh_prior
+                                            ? data_mean_map(train.maps, mask, c.model.latents, P, derive_seed(c.train.seed, "diffusion/prior_mean"))
+                                            : torch::Tensor();
   const ConditionSource conditions(c.model, train.captions, vocab, device);
   Trainer trainer(
       [&] {
         HaarDiffusion net(c.model, vocab_size);
-        if (!warm.empty()) restore_state(*net, warm, "", c.init_from);
+        if (!warm.state.empty()) restore_state(*net, warm.state, "", c.init_from);
+        if (prior_mean_init.defined()) net->prior->set_mean(prior_mean_init);
         return std::static_pointer_cast<torch::nn::Module>(net.ptr());
       },
       c.train, run_dir, device);
@@ -293,7 +322,12 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
     const torch::Tensor sigma = training_sigmas(u, c.data, sd).to(device);
     const torch::Tensor x = c.model.latents.normalise(x0.to(device), m.to(device));  // jittered on the CPU: only [B, C, P, P] moves
-    return net.loss(x, torch::randn_like(x), sigma, cond, m.to(device));
+    return net.losses(x, torch::randn_like(x), sigma, cond, m.to(device), c.prior_only);
+  };
+  // What a step logs beside `loss` (the objective): its terms, when there are several.
+  const auto add_terms = [&](auto& out, const DiffusionLoss& l, auto value) {
+    if (l.prior.defined() && l.denoising.defined()) out["denoising"] = value(l.denoising);
+    if (l.prior.defined()) out["prior"] = value(l.prior);
   };
 
   std::unique_ptr<ConditionSource> val_conditions;
@@ -303,14 +337,18 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     if (!val.maps.defined()) return {};
     torch::NoGradGuard no_grad;
     torch::manual_seed(derive_seed(c.train.seed, "diffusion/val"));  // the next step reseeds for itself
-    double total = 0;
+    std::map<std::string, double> total;
     const std::int64_t n = val.maps.size(0);
     for (std::int64_t s = 0; s < n; s += B) {
       const std::int64_t e = std::min(n, s + B);
       const torch::Tensor rows = torch::tensor(std::vector<std::int64_t>(val.captions.first.begin() + s, val.captions.first.begin() + e));
-      total += batch_loss(*ema, val.maps.slice(0, s, e), val_conditions->rows(*ema, rows)).item<double>() * static_cast<double>(e - s);
+      const DiffusionLoss l = batch_loss(*ema, val.maps.slice(0, s, e), val_conditions->rows(*ema, rows));
+      const double w = static_cast<double>(e - s) / static_cast<double>(n);
+      std::map<std::string, double> part{{"loss", l.total.item<double>()}};
+      add_terms(part, l, [](const torch::Tensor& t) { return t.item<double>(); });
+      for (const auto& [name, v] : part) total[name] += v * w;
     }
-    return {{"loss", total / static_cast<double>(n)}};
+    return total;
   });
 
   const Head head = load_configured_head(c.head);
@@ -341,8 +379,9 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     const torch::Tensor caption = first.index({idx}) + (torch::rand({B}, torch::kDouble) * count.index({idx}).to(torch::kDouble)).to(torch::kLong);
     TextCondition cond = conditions.rows(*model, caption);
     cond = drop_condition(cond, (torch::rand({B}) < c.data.condition_dropout).to(device));
-    LossTerms terms;
-    terms["loss"] = batch_loss(*model, train.maps.index_select(0, idx), cond);
+    const DiffusionLoss l = batch_loss(*model, train.maps.index_select(0, idx), cond);
+    LossTerms terms{{"loss", l.total}};
+    add_terms(terms, l, [](const torch::Tensor& t) { return t.detach(); });
     return terms;
   });
   if (!finished) return false;

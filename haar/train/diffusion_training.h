@@ -45,6 +45,9 @@ struct DiffusionTrainingConfig {
   // Warm start: a model directory (train_diffusion's run/model) whose weights, latent normalisation and
   // vocabulary a new run starts from; modules the configured model adds keep their initialisation.
   std::string init_from;
+  // objective: prior_mean trains only the prior mean (model.prior) and the text encoder, against the clean
+  // maps, without evaluating the U-Net: a quick first stage before the full objective (`denoise`).
+  bool prior_only = false;
   std::string resolved_yaml;
 };
 
