@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
     o.sampling.cfg_scale = resolve_cfg(*cfg_opt, o.sampling.cfg_scale, model.cfg_scale());
-    o.sampling.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale());
+    o.sampling.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale(), static_cast<bool>(model.net()->prior));
     o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());

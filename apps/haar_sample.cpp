@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
-    g.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale());
+    g.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale(), static_cast<bool>(model.net()->prior));
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;

@@ -63,7 +63,9 @@ CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale) {
                                 "conditional mean unguided); default: the model's sampling.prior_cfg_scale, else --cfg (plain CFG)");
 }
 
-std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale) {
+std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale, bool model_has_prior) {
+  if (flag.count() && !model_has_prior)
+    throw ConfigError("--prior-cfg: the model has no prior mean (model.prior); drop the flag or use a model trained with one");
   if (flag.count()) return given;
   if (model_scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
   return model_scale;

@@ -36,9 +36,10 @@ CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
 // The scale to sample with: the flag's value where given, else the model's (logged as such).
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
 // --prior-cfg: the guidance on a prior mean (GenerateOptions::prior_cfg_scale), resolved like --cfg from
-// the model's sampling.prior_cfg_scale; unset where neither gives one (plain CFG).
+// the model's sampling.prior_cfg_scale; unset where neither gives one (plain CFG). Given for a model
+// without a prior mean, it is refused (ConfigError) rather than silently ignored.
 CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale);
-std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale);
+std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale, bool model_has_prior);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);

@@ -46,7 +46,9 @@ torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch
                             const torch::Tensor& mean) {
   const EdmScalings k = scalings(sigma, o.sigma_data);
   const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
-  const torch::Tensor target = mean.defined() ? (x0 - mean.detach() - k.skip * (noised - mean.detach())) / k.out : (x0 - k.skip * noised) / k.out;
+  torch::Tensor target = x0 - k.skip * noised;
+  if (mean.defined()) target = target - (1 - k.skip) * mean.detach();  // x0 − μ − c_skip·(x_σ − μ)
+  target = target / k.out;
   torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
   if (o.metric.defined()) diff = torch::einsum("bchw,cd->bdhw", {diff, o.metric.to(diff.device(), diff.scalar_type())});
   if (mask.defined()) diff = diff * mask.to(diff.dtype());
