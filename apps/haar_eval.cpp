@@ -35,8 +35,8 @@ int main(int argc, char** argv) {
   app.add_option("--strands", o.dense_strands, "Dense strands per generated hairstyle")->capture_default_str()->check(CLI::Range(100, 262144));
   app.add_option("--steps", o.sampling.steps, "Sampling steps")->capture_default_str()->check(CLI::Range(1, 1000));
   CLI::Option* cfg_opt = add_cfg_option(app, o.sampling.cfg_scale);
-  double prior_cfg = 1.0;
-  CLI::Option* prior_cfg_opt = add_prior_cfg_option(app, prior_cfg);
+  PriorFlags prior_flags;
+  add_prior_options(app, prior_flags);
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
   add_precision_option(app, precision);
@@ -65,7 +65,10 @@ int main(int argc, char** argv) {
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
     o.sampling.cfg_scale = resolve_cfg(*cfg_opt, o.sampling.cfg_scale, model.cfg_scale());
-    o.sampling.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale(), static_cast<bool>(model.net()->prior));
+    const PriorSampling prior =
+        resolve_prior_options(prior_flags, model.prior_cfg_scale(), model.prior_sigma_min(), static_cast<bool>(model.net()->prior));
+    o.sampling.prior_cfg_scale = prior.scale;
+    o.sampling.prior_sigma_min = prior.sigma_min;
     o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());

@@ -55,8 +55,8 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_dir, "Model directory (train_diffusion's run/model)")->capture_default_str();
   auto* n_opt = app.add_option("-n", n, "Samples per prompt")->capture_default_str()->check(CLI::Range(1, 10000));
   CLI::Option* cfg_opt = add_cfg_option(app, cfg);
-  double prior_cfg = 1.0;
-  CLI::Option* prior_cfg_opt = add_prior_cfg_option(app, prior_cfg);
+  PriorFlags prior_flags;
+  add_prior_options(app, prior_flags);
   app.add_option("--steps", steps, "Sampling steps (Karras σ levels)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--sampler", sampler, "euler_a | euler | heun | dpmpp_2m")->capture_default_str();
   std::string precision = "fp32";
@@ -161,7 +161,10 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
-    g.prior_cfg_scale = resolve_prior_cfg(*prior_cfg_opt, prior_cfg, model.prior_cfg_scale(), static_cast<bool>(model.net()->prior));
+    const PriorSampling prior =
+        resolve_prior_options(prior_flags, model.prior_cfg_scale(), model.prior_sigma_min(), static_cast<bool>(model.net()->prior));
+    g.prior_cfg_scale = prior.scale;
+    g.prior_sigma_min = prior.sigma_min;
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
@@ -186,6 +189,7 @@ int main(int argc, char** argv) {
                                                 {"seed", std::to_string(common.seed)},
                                                 {"cfg", fmt::format("{}", g.cfg_scale)},
                                                 {"prior_cfg", g.prior_cfg_scale ? fmt::format("{}", *g.prior_cfg_scale) : "cfg"},
+                                                {"prior_sigma_min", fmt::format("{}", g.prior_sigma_min)},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
                                                 {"classifier_scale", fmt::format("{}", g.guidance.scale)},
                                                 {"texture_guidance", fmt::format("{}", g.texture.scale)}});

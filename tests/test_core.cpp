@@ -230,6 +230,29 @@ TEST_CASE("exception types map to documented exit codes", "[core][app]") {
   CHECK(code_of([] { throw std::runtime_error("r"); }) == 1);
 }
 
+TEST_CASE("prior flags: the model's sampling values where not given, refused for a model without a prior mean", "[core][app]") {
+  const auto resolve = [](const std::string& args, std::optional<double> model_scale, double model_sigma_min, bool has_prior) {
+    CLI::App app;
+    PriorFlags f;
+    add_prior_options(app, f);
+    app.parse(args, false);
+    return resolve_prior_options(f, model_scale, model_sigma_min, has_prior);
+  };
+  const PriorSampling from_model = resolve("", 1.5, 3.0, true);
+  CHECK(from_model.scale == 1.5);
+  CHECK(from_model.sigma_min == 3.0);
+  const PriorSampling none = resolve("", std::nullopt, 0.0, false);
+  CHECK(!none.scale);
+  CHECK(none.sigma_min == 0.0);
+  const PriorSampling given = resolve("--prior-cfg 0.5 --prior-sigma-min 2", 1.5, 3.0, true);
+  CHECK(given.scale == 0.5);
+  CHECK(given.sigma_min == 2.0);
+  CHECK_THROWS_WITH(resolve("--prior-sigma-min 2", std::nullopt, 0.0, false),
+                    Catch::Contains("--prior-sigma-min") && Catch::Contains("no prior mean"));
+  CHECK_THROWS_WITH(resolve("--prior-cfg 2", std::nullopt, 0.0, false), Catch::Contains("--prior-cfg"));
+  CHECK_THROWS_AS(resolve("--prior-sigma-min -1", std::nullopt, 0.0, true), CLI::ValidationError);
+}
+
 TEST_CASE("device selection", "[core][runtime]") {
   CHECK(select_device("cpu") == DeviceKind::Cpu);
   CHECK(select_device("auto") == (cuda_available() ? DeviceKind::Cuda : DeviceKind::Cpu));

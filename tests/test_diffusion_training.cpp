@@ -2,6 +2,7 @@
 // load the model directory → sample (seeded, per-sample streams) → upsample → decode → files. Plus the
 // training program's resume and its clear errors.
 #include <ATen/Parallel.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
@@ -485,6 +486,39 @@ TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then t
   }
   const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
   CHECK(torch::allclose(apart - plain, (1 - skip) * (1.0 - 3.0) * (mu.detach() - mu_u), 1e-4, 1e-4));
+
+  // mode: guidance leaves D and the denoising loss the U-Net's own, and sampling adds the whole
+  // (1 − c_skip)·s_prior·(μ_c − μ_u); unset (or 0) it is plain CFG without the prior.
+  const fs::path guided_dir = t.dir / "stage1_guidance";
+  fs::copy(t.dir / "stage1" / "model", guided_dir, fs::copy_options::recursive);
+  YAML::Node yaml = YAML::LoadFile((guided_dir / "model.yaml").string());
+  yaml["model"]["prior"]["mode"] = "guidance";
+  std::ofstream(guided_dir / "model.yaml") << YAML::Dump(yaml);
+  haar::DiffusionModel guided(guided_dir, torch::kCPU);
+  REQUIRE(guided.config().prior.mode == haar::PriorMode::Guidance);
+  CHECK(!guided.net()->centred_on_prior());
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor x = torch::randn({2, 16, 8, 8}), n = torch::randn({2, 16, 8, 8}), sigma = torch::tensor({0.3f, 20.f});
+    haar::HaarDiffusionImpl& net = *guided.net();
+    CHECK(torch::equal(guided.net()->denoise(x, sigma, c), haar::denoise(*net.unet, x, sigma, c.context, c.mask, net.config().denoiser)));
+    CHECK(!torch::equal(model.net()->denoise(x, sigma, c), guided.net()->denoise(x, sigma, c)));  // the centred one differs
+    const haar::DiffusionLoss l = guided.net()->losses(x, n, sigma, c, {});
+    CHECK(torch::equal(l.denoising, haar::denoiser_loss(*net.unet, x, n, sigma, c.context, c.mask, {}, net.config().denoiser)));
+    CHECK(l.prior.defined());
+  }
+  g.prior_cfg_scale.reset();
+  const torch::Tensor guided_plain = haar::sample_latents(*guided.net(), c, {0, 1}, g);
+  g.prior_cfg_scale = 0.0;
+  CHECK(torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
+  g.prior_cfg_scale = 2.0;
+  CHECK(torch::allclose(haar::sample_latents(*guided.net(), c, {0, 1}, g) - guided_plain, (1 - skip) * 2.0 * (mu.detach() - mu_u), 1e-4, 1e-4));
+  // prior_sigma_min: the term stops below it (the one step here is at σ_max).
+  g.prior_sigma_min = g.sigma_max;
+  CHECK(!torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
+  g.prior_sigma_min = 1.01 * g.sigma_max;
+  CHECK(torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
+  g.prior_sigma_min = 0.0;
 
   // Stage 2 starts from stage 1's prior (not re-initialised) and logs both terms.
   haar::DiffusionTrainingConfig stage2 = stage1;

@@ -57,18 +57,30 @@ double resolve_cfg(const CLI::Option& flag, double given, double model_scale) {
   return model_scale;
 }
 
-CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale) {
-  return add_model_scale_option(app, "--prior-cfg", scale,
-                                "Guidance scale of the prior mean's share of the denoised estimate (models with model.prior; 1 = its "
-                                "conditional mean unguided); default: the model's sampling.prior_cfg_scale, else --cfg (plain CFG)");
+void add_prior_options(CLI::App& app, PriorFlags& f) {
+  f.scale_option = add_model_scale_option(app, "--prior-cfg", f.scale,
+                                          "Guidance scale of the prior mean's class shift in the denoised estimate (models with model.prior; 1 = "
+                                          "the data's conditional mean unguided); default: the model's sampling.prior_cfg_scale, else plain CFG "
+                                          "(--cfg for a centred prior, 0 for a guidance-mode one)");
+  f.sigma_min_option = add_model_scale_option(app, "--prior-sigma-min", f.sigma_min,
+                                              "The prior mean's guidance acts only at noise levels σ >= this, where the layout is decided; "
+                                              "default: the model's sampling.prior_sigma_min, else 0 (every σ)")
+                           ->check(CLI::NonNegativeNumber);
 }
 
-std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale, bool model_has_prior) {
-  if (flag.count() && !model_has_prior)
-    throw ConfigError("--prior-cfg: the model has no prior mean (model.prior); drop the flag or use a model trained with one");
-  if (flag.count()) return given;
-  if (model_scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
-  return model_scale;
+PriorSampling resolve_prior_options(const PriorFlags& f, std::optional<double> model_scale, double model_sigma_min, bool model_has_prior) {
+  for (const CLI::Option* o : {f.scale_option, f.sigma_min_option})
+    if (o && o->count() && !model_has_prior)
+      throw ConfigError(o->get_name() + ": the model has no prior mean (model.prior); drop the flag or use a model trained with one");
+  PriorSampling p;
+  if (f.scale_option && f.scale_option->count())
+    p.scale = f.scale;
+  else if (model_scale) {
+    p.scale = model_scale;
+    spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
+  }
+  p.sigma_min = f.sigma_min_option && f.sigma_min_option->count() ? f.sigma_min : model_sigma_min;
+  return p;
 }
 
 void add_common_options(CLI::App& app, CommonOptions& o) {

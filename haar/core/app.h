@@ -35,11 +35,20 @@ void add_precision_option(CLI::App& app, std::string& precision);
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
 // The scale to sample with: the flag's value where given, else the model's (logged as such).
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
-// --prior-cfg: the guidance on a prior mean (GenerateOptions::prior_cfg_scale), resolved like --cfg from
-// the model's sampling.prior_cfg_scale; unset where neither gives one (plain CFG). Given for a model
-// without a prior mean, it is refused (ConfigError) rather than silently ignored.
-CLI::Option* add_prior_cfg_option(CLI::App& app, double& scale);
-std::optional<double> resolve_prior_cfg(const CLI::Option& flag, double given, std::optional<double> model_scale, bool model_has_prior);
+// --prior-cfg and --prior-sigma-min: the guidance on a prior mean (GenerateOptions::prior_cfg_scale and
+// prior_sigma_min), resolved like --cfg from the model's sampling.prior_cfg_scale / prior_sigma_min; the
+// scale is unset where neither gives one (plain CFG). Given for a model without a prior mean, either flag
+// is refused (ConfigError) rather than silently ignored.
+struct PriorFlags {
+  double scale = 1.0, sigma_min = 0.0;
+  CLI::Option *scale_option = nullptr, *sigma_min_option = nullptr;
+};
+void add_prior_options(CLI::App& app, PriorFlags& flags);
+struct PriorSampling {
+  std::optional<double> scale;
+  double sigma_min = 0.0;
+};
+PriorSampling resolve_prior_options(const PriorFlags& flags, std::optional<double> model_scale, double model_sigma_min, bool model_has_prior);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.
 void apply_common_options(const CommonOptions& opts);

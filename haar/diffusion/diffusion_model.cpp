@@ -128,6 +128,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   p["rank"] = m.prior.rank;
   p["width"] = m.prior.width;
   p["loss_weight"] = m.prior.loss_weight;
+  p["mode"] = to_string(m.prior.mode);
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
   l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
@@ -157,8 +158,10 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
   }
 }
 
+bool HaarDiffusionImpl::centred_on_prior() const { return prior && config_.prior.mode == PriorMode::Centred; }
+
 torch::Tensor HaarDiffusionImpl::denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c) {
-  const torch::Tensor mean = prior ? prior->forward(c.context, c.mask) : torch::Tensor();
+  const torch::Tensor mean = centred_on_prior() ? prior->forward(c.context, c.mask) : torch::Tensor();
   return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser, mean);
 }
 
@@ -175,7 +178,7 @@ DiffusionLoss HaarDiffusionImpl::losses(const torch::Tensor& x0, const torch::Te
     l.total = l.prior;
     return l;
   }
-  l.denoising = denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser, mean);
+  l.denoising = denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser, centred_on_prior() ? mean : torch::Tensor());
   l.total = prior ? l.denoising + config_.prior.loss_weight * l.prior : l.denoising;
   return l;
 }
@@ -195,6 +198,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   ConfigReader sampling = root.section("sampling");
   cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
   if (sampling.has("prior_cfg_scale")) prior_cfg_scale_ = sampling.get_in_range("prior_cfg_scale", 1.0, -100.0, 100.0);
+  prior_sigma_min_ = sampling.get_in_range("prior_sigma_min", prior_sigma_min_, 0.0, 1e4);
   sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {

@@ -78,6 +78,8 @@ class HaarDiffusionImpl : public torch::nn::Module {
   TextTransformer text{nullptr};
   PriorMean prior{nullptr};
   const DiffusionModelConfig& config() const { return config_; }
+  // Whether D is centred on the prior mean (model.prior.mode: centred), which CFG then scales with it.
+  bool centred_on_prior() const;
 
   // D(x; σ, c) for x [B, C, P, P] (normalised latents), sigma [B].
   torch::Tensor denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c);
@@ -119,6 +121,8 @@ class DiffusionModel {
   // The prior mean's guidance scale it is meant to be sampled with (`sampling.prior_cfg_scale`,
   // GenerateOptions::prior_cfg_scale; unset where absent).
   std::optional<double> prior_cfg_scale() const { return prior_cfg_scale_; }
+  // The σ below which that guidance stops (`sampling.prior_sigma_min`, GenerateOptions::prior_sigma_min; 0).
+  double prior_sigma_min() const { return prior_sigma_min_; }
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
@@ -129,6 +133,7 @@ class DiffusionModel {
   DiffusionModelConfig config_;
   double cfg_scale_ = 1.5;
   std::optional<double> prior_cfg_scale_;
+  double prior_sigma_min_ = 0.0;
   torch::Device device_;
   HaarDiffusion net_{nullptr};
   StrandVAE vae_{nullptr};

@@ -27,10 +27,15 @@ struct GenerateOptions {
   double sigma_min = 0.01, sigma_max = 80.0, rho = 7.0;
   SamplerOptions sampler;
   double cfg_scale = 1.5;
-  // Guidance on the prior mean's share of D, (1 − c_skip)·μ (model.prior): where it differs from cfg_scale,
-  // D_guided + (1 − c_skip)·(s_prior − s)·(μ_c − μ_u). μ_c is already the data's conditional mean, so 1
-  // keeps it as it is while the U-Net's part is guided at cfg_scale. Unset (or no prior): plain CFG.
+  // Guidance on the prior mean's share of D, (1 − c_skip)·μ (model.prior): the total weight s_prior of its
+  // class shift μ_c − μ_u. A centred prior gets s from plain CFG, so where s_prior differs, D_guided +
+  // (1 − c_skip)·(s_prior − s)·(μ_c − μ_u); μ_c is already the data's conditional mean, so 1 keeps it as it
+  // is while the U-Net's part is guided at cfg_scale. A guidance-mode prior is not in D, so the term is
+  // (1 − c_skip)·s_prior·(μ_c − μ_u). Unset (or no prior): plain CFG, which a guidance-mode prior leaves out.
   std::optional<double> prior_cfg_scale;
+  // The prior term acts only where σ >= this: below it the U-Net has formed the strands, and a class mean
+  // added on top of them double-counts it (a pixie prompt grows strands standing off the head).
+  double prior_sigma_min = 0.0;
   std::uint64_t seed = 0;
   int batch = 8;  // samples denoised together (each is two rows with CFG)
   AttributeGuidance guidance;  // classifier guidance on top of CFG (attribute_guidance.h); off by default

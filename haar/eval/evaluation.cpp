@@ -326,6 +326,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["sampling"] = {{"steps", o.sampling.steps},
                    {"cfg", o.sampling.cfg_scale},
                    {"prior_cfg", o.sampling.prior_cfg_scale ? nlohmann::json(*o.sampling.prior_cfg_scale) : nlohmann::json()},
+                   {"prior_sigma_min", o.sampling.prior_sigma_min},
                    {"sampler", to_string(o.sampling.sampler.sampler)},
                    {"seed", o.sampling.seed},
                    {"candidates", o.candidates},
@@ -347,8 +348,11 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
       [&](std::ostream& s) {
         s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
           << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
-          << o.sampling.cfg_scale << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {})", *o.sampling.prior_cfg_scale) : "") << ", seed "
-          << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
+          << o.sampling.cfg_scale
+          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{})", *o.sampling.prior_cfg_scale,
+                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "")
+                                         : "")
+          << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
           << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
           << (o.sampling.texture.active() ? fmt::format(", texture guidance {}", o.sampling.texture.scale) : "") << ".\n\n"
           << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"

@@ -14,9 +14,12 @@ PriorMeanOptions read_prior_mean_options(ConfigReader c) {
   o.rank = c.get_in_range("rank", o.rank, 0, 4096);
   o.width = c.get_in_range("width", o.width, 1, 65536);
   o.loss_weight = c.get_in_range("loss_weight", o.loss_weight, 0.0, 1e6);
+  o.mode = c.get_choice("mode", to_string(o.mode), {"centred", "guidance"}) == "guidance" ? PriorMode::Guidance : PriorMode::Centred;
   c.finish();
   return o;
 }
+
+const char* to_string(PriorMode m) { return m == PriorMode::Guidance ? "guidance" : "centred"; }
 
 PriorMeanImpl::PriorMeanImpl(const PriorMeanOptions& o, std::int64_t context_dim, std::int64_t channels, std::int64_t resolution) {
   if (o.rank <= 0) throw ConfigError("model.prior.rank must be positive for a prior mean");
