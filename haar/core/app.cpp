@@ -65,7 +65,7 @@ void add_prior_options(CLI::App& app, PriorFlags& f) {
   f.sigma_min_option = add_model_scale_option(app, "--prior-sigma-min", f.sigma_min,
                                               "The prior mean's guidance acts only at noise levels σ >= this, where the layout is decided; "
                                               "default: the model's sampling.prior_sigma_min, else 0 (every σ)")
-                           ->check(CLI::NonNegativeNumber);
+                           ->check(CLI::Range(0.0, 1e4));
 }
 
 PriorSampling resolve_prior_options(const PriorFlags& f, std::optional<double> model_scale, double model_sigma_min, bool model_has_prior) {
