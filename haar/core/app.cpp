@@ -70,16 +70,12 @@ void add_prior_options(CLI::App& app, PriorFlags& f) {
 
 PriorSampling resolve_prior_options(const PriorFlags& f, std::optional<double> model_scale, double model_sigma_min, bool model_has_prior) {
   for (const CLI::Option* o : {f.scale_option, f.sigma_min_option})
-    if (o && o->count() && !model_has_prior)
+    if (o->count() && !model_has_prior)
       throw ConfigError(o->get_name() + ": the model has no prior mean (model.prior); drop the flag or use a model trained with one");
   PriorSampling p;
-  if (f.scale_option && f.scale_option->count())
-    p.scale = f.scale;
-  else if (model_scale) {
-    p.scale = model_scale;
-    spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
-  }
-  p.sigma_min = f.sigma_min_option && f.sigma_min_option->count() ? f.sigma_min : model_sigma_min;
+  p.scale = f.scale_option->count() ? std::optional<double>(f.scale) : model_scale;
+  if (!f.scale_option->count() && model_scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
+  p.sigma_min = f.sigma_min_option->count() ? f.sigma_min : model_sigma_min;
   return p;
 }
 

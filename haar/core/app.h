@@ -41,7 +41,7 @@ double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
 // is refused (ConfigError) rather than silently ignored.
 struct PriorFlags {
   double scale = 1.0, sigma_min = 0.0;
-  CLI::Option *scale_option = nullptr, *sigma_min_option = nullptr;
+  CLI::Option *scale_option = nullptr, *sigma_min_option = nullptr;  // set by add_prior_options
 };
 void add_prior_options(CLI::App& app, PriorFlags& flags);
 struct PriorSampling {
