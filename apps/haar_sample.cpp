@@ -26,15 +26,24 @@ namespace {
 
 // Linear walk between two conditions, padded to a common length. The end states attend to exactly their
 // prompt's tokens (so they equal plain samples of A and B); states in between to the tokens of either.
+// A prior's own encoding (model.prior.text: own) walks alike.
 TextCondition interpolate_conditions(const TextCondition& a, const TextCondition& b, int states) {
+  const auto walk = [states](const TextCondition& ab) {
+    std::vector<torch::Tensor> ctx, mask;
+    for (int k = 0; k < states; ++k) {
+      const double w = static_cast<double>(k) / (states - 1);
+      ctx.push_back(ab.context[0] * (1 - w) + ab.context[1] * w);
+      mask.push_back(k == 0 ? ab.mask[0] : k == states - 1 ? ab.mask[1] : ab.mask[0] | ab.mask[1]);
+    }
+    return TextCondition{torch::stack(ctx), torch::stack(mask)};
+  };
   const TextCondition ab = concat_conditions({a, b});
-  std::vector<torch::Tensor> ctx, mask;
-  for (int k = 0; k < states; ++k) {
-    const double w = static_cast<double>(k) / (states - 1);
-    ctx.push_back(ab.context[0] * (1 - w) + ab.context[1] * w);
-    mask.push_back(k == 0 ? ab.mask[0] : k == states - 1 ? ab.mask[1] : ab.mask[0] | ab.mask[1]);
+  TextCondition out = walk(ab);
+  if (ab.has_prior_encoding()) {
+    const TextCondition p = walk(ab.prior_view());
+    out.prior_context = p.context, out.prior_mask = p.mask;
   }
-  return {torch::stack(ctx), torch::stack(mask)};
+  return out;
 }
 
 }  // namespace

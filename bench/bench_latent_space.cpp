@@ -526,8 +526,7 @@ void print_class_means(DiffusionModel& model, const std::string& name, const tor
   }
   if (!model.net()->prior) return;
   // The prior mean alone (model.prior), what D tends to at σ → ∞ when the U-Net's part averages to zero.
-  auto& prior = *model.net()->prior;
-  const auto mu = [&](const TextCondition& c) { return prior.forward(c.context, c.mask)[0].cpu(); };
+  const auto mu = [&](const TextCondition& c) { return model.net()->prior_mean(c)[0].cpu(); };
   std::vector<torch::Tensor> prior_mean(K);
   for (std::size_t k = 0; k < K; ++k) prior_mean[k] = mu(model.encode({attr.captions[k]}));
   const torch::Tensor uncond = mu(null_condition(1, model.context_dim(), device));

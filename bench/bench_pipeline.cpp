@@ -157,8 +157,7 @@ int main(int argc, char** argv) {
         TextCondition pcond;
         {
           torch::NoGradGuard no_grad;
-          const TokenBatch b = tok.batch({"long wavy hair with curtain bangs"}, pc.transformer.max_length);
-          pcond = net->text->forward(b.ids.to(device), b.mask.to(device));
+          pcond = encode_with_transformer(*net, tok, {"long wavy hair with curtain bangs"}, device);
         }
         const double p_text = since(tp);
         tp = Clock::now();

@@ -434,16 +434,26 @@ TEST_CASE("init_from warm-starts a run from a model directory and may add a texe
   CHECK(!fs::exists(t.dir / "nowhere_run"));
 }
 
+namespace {
+
+// A trained tiny model (t.run / "model") and the config of a prior-only stage warm-started from it.
+haar::DiffusionTrainingConfig prior_stage(const TinyRun& t) {
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  haar::DiffusionTrainingConfig c = t.config;
+  c.init_from = (t.run / "model").string();
+  c.model.prior.rank = 4;
+  c.model.prior.width = 16;
+  c.prior_only = true;
+  c.train.steps = 8;
+  return c;
+}
+
+}  // namespace
+
 TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then the full objective trains around it", "[diffusion][train]") {
   TinyRun t("diffusion_prior", 4);
-  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  haar::DiffusionTrainingConfig stage1 = prior_stage(t);
   const fs::path source = t.run / "model";
-  haar::DiffusionTrainingConfig stage1 = t.config;
-  stage1.init_from = source.string();
-  stage1.model.prior.rank = 4;
-  stage1.model.prior.width = 16;
-  stage1.prior_only = true;
-  stage1.train.steps = 8;
   REQUIRE(haar::train_diffusion(stage1, t.dir / "stage1", false, torch::kCPU));
   const auto before = haar::read_safetensors(source / "diffusion.safetensors");
   const auto after = haar::read_safetensors(t.dir / "stage1" / "model" / "diffusion.safetensors");
@@ -536,6 +546,79 @@ TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then t
   haar::ConfigReader no_prior =
       haar::ConfigReader::from_string("data: {dataset: x.h5}\nmodel: {unet: {context_dim: 256}}\nobjective: prior_mean\n", "p.yaml");
   CHECK_THROWS_WITH(haar::read_diffusion_training_config(no_prior), Catch::Contains("p.yaml") && Catch::Contains("model.prior.rank"));
+}
+
+TEST_CASE("model.prior.text: own trains a prior encoder beside the U-Net's, which stays as it was", "[diffusion][train]") {
+  TinyRun t("diffusion_prior_own", 4);
+  haar::DiffusionTrainingConfig own = prior_stage(t);
+  const fs::path source = t.run / "model";
+  own.model.prior.mode = haar::PriorMode::Guidance;
+  own.model.prior.own_text = true;
+  own.train.steps = 1;
+  own.train.lr = 1e-12;  // the prior encoder's start can be compared
+  REQUIRE(haar::train_diffusion(own, t.dir / "seeded", false, torch::kCPU));
+  const auto before = haar::read_safetensors(source / "diffusion.safetensors");
+  const auto seeded = haar::read_safetensors(t.dir / "seeded" / "model" / "diffusion.safetensors");
+  int prior_text = 0;
+  for (const auto& [name, tensor] : seeded)
+    if (name.rfind("prior_text.", 0) == 0) {
+      INFO(name);
+      ++prior_text;
+      CHECK((tensor - before.at(name.substr(6))).abs().max().item<float>() < 1e-6f);  // starts as text.*
+    }
+  CHECK(prior_text > 0);
+
+  own.train.steps = 8;
+  own.train.lr = 1e-3;
+  REQUIRE(haar::train_diffusion(own, t.dir / "own", false, torch::kCPU));
+  const auto after = haar::read_safetensors(t.dir / "own" / "model" / "diffusion.safetensors");
+  for (const auto& [name, tensor] : before) {
+    INFO(name);
+    CHECK(torch::equal(tensor, after.at(name)));  // the U-Net and the encoder it reads
+  }
+  CHECK(!torch::equal(after.at("prior_text.token_embedding.weight"), before.at("text.token_embedding.weight")));
+
+  haar::DiffusionModel model(t.dir / "own" / "model", torch::kCPU);
+  REQUIRE(model.config().prior.own_text);
+  const haar::TextCondition c = model.encode({"long hair", "short hair"});
+  REQUIRE(c.has_prior_encoding());
+  CHECK(!torch::allclose(c.context, c.prior_context));
+  torch::Tensor mu, mu_u;
+  {
+    torch::NoGradGuard no_grad;
+    mu = model.net()->prior_mean(c);
+    CHECK(torch::equal(mu, model.net()->prior->forward(c.prior_context, c.prior_mask)));
+    const haar::TextCondition null = haar::null_condition(1, model.context_dim());
+    mu_u = model.net()->prior_mean(null);
+  }
+  // The guidance term reads the prior's encoding, and only the prior's: one Euler step at σ_max moves by
+  // (1 − c_skip)·s_prior·(μ_c − μ_u) with μ from prior_text.
+  haar::GenerateOptions g;
+  g.steps = 1;
+  g.sampler.sampler = haar::Sampler::Euler;
+  g.cfg_scale = 3.0;
+  const torch::Tensor plain = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  g.prior_cfg_scale = 2.0;
+  const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
+  CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g) - plain, (1 - skip) * 2.0 * (mu - mu_u), 1e-4, 1e-4));
+
+  // An edit inverts the prior's embedding alongside the U-Net's and walks both.
+  haar::EditOptions e;
+  e.steps1 = 3;
+  e.finetune = false;
+  e.alphas = {0.0, 1.0};
+  e.sampling.steps = 2;
+  e.sampling.prior_cfg_scale = 2.0;
+  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
+  const haar::LatentMap input = haar::guide_latent_map(plain[0], model.config().latents, guides);
+  const haar::EditResult r = haar::edit_latents(model, input, "short hair", e);
+  REQUIRE(r.latents.size() == 2);
+  CHECK(torch::isfinite(r.latents[1]).all().item<bool>());
+
+  // A prior encoder copies the transformer; other text sources have none to copy.
+  haar::DiffusionModelConfig pre = model.config();
+  pre.text = haar::TextSource::Precomputed;
+  CHECK_THROWS_WITH(haar::HaarDiffusion(pre, 0), Catch::Contains("model.prior.text"));
 }
 
 TEST_CASE("walk_evenness: the path, its largest step and that step's share", "[diffusion][edit]") {

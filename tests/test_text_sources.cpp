@@ -117,6 +117,35 @@ TEST_CASE("select_rows picks rows of context and mask", "[text]") {
   CHECK_THROWS_AS(select_rows(c, torch::tensor({0.0f})), ShapeError);
 }
 
+TEST_CASE("a prior encoding (model.prior.text: own) follows its rows through concat, drop and select", "[text]") {
+  torch::manual_seed(4);
+  TextCondition c{torch::randn({2, 3, 4}), bools({{1, 1, 0}, {1, 1, 1}})};
+  c.prior_context = torch::randn({2, 3, 4}) + 5.0;
+  c.prior_mask = c.mask.clone();
+  CHECK(same(c.prior_view().context, c.prior_context));
+  // The null condition lends its context: the zero token is the null of either encoder.
+  const TextCondition both = concat_conditions({c, null_condition(2, 4)});
+  REQUIRE(both.has_prior_encoding());
+  REQUIRE(both.prior_context.sizes() == torch::IntArrayRef({4, 3, 4}));
+  CHECK(same(both.prior_context.slice(0, 0, 2), c.prior_context));
+  CHECK(both.prior_context.slice(0, 2, 4).abs().sum().item<float>() == 0.0f);
+  CHECK(same(both.prior_mask, both.mask));
+  CHECK(same(both.context.slice(0, 0, 2), c.context));  // the U-Net's encoding as before
+
+  const TextCondition d = drop_condition(c, torch::tensor({true, false}));
+  CHECK(d.prior_context[0].abs().sum().item<float>() == 0.0f);
+  CHECK(same(d.prior_context[1], c.prior_context[1]));
+  CHECK(same(d.prior_mask, d.mask));
+
+  const TextCondition s = select_rows(c, torch::tensor({1, 1}, torch::kLong));
+  CHECK(same(s.prior_context[0], c.prior_context[1]));
+  CHECK(same(s.prior_context[1], c.prior_context[1]));
+  CHECK(same(c.to(torch::kCPU).prior_context, c.prior_context));
+  // Without one, nothing is added.
+  CHECK(!concat_conditions({null_condition(1, 4)}).has_prior_encoding());
+  CHECK(same(null_condition(1, 4).prior_view().context, torch::zeros({1, 1, 4})));
+}
+
 TEST_CASE("precomputed embeddings round-trip through safetensors and look up by caption", "[text]") {
   const auto dir = test_dir("text_precomputed");
   torch::manual_seed(3);

@@ -129,6 +129,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   p["width"] = m.prior.width;
   p["loss_weight"] = m.prior.loss_weight;
   p["mode"] = to_string(m.prior.mode);
+  p["text"] = m.prior.own_text ? "own" : "shared";
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
   l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
@@ -155,13 +156,31 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
     // Without gradients AdamW, clipping and weight decay all pass these parameters by.
     if (o.frozen)
       for (auto& p : text->parameters()) p.requires_grad_(false);
+    if (prior && c.prior.own_text) prior_text = register_module("prior_text", TextTransformer(o));  // trains with the prior
+  } else if (prior && c.prior.own_text) {
+    throw ConfigError("model.prior.text: own needs model.text.encoder: transformer (the prior's encoder is a copy of it)");
   }
+}
+
+TextCondition HaarDiffusionImpl::encode_tokens(const torch::Tensor& ids, const torch::Tensor& mask) {
+  TextCondition c = text->forward(ids, mask);
+  if (prior_text) {
+    const TextCondition p = prior_text->forward(ids, mask);
+    c.prior_context = p.context;
+    c.prior_mask = p.mask;
+  }
+  return c;
+}
+
+torch::Tensor HaarDiffusionImpl::prior_mean(const TextCondition& c) {
+  const TextCondition v = prior_text ? c.prior_view() : TextCondition{c.context, c.mask};
+  return prior->forward(v.context, v.mask);
 }
 
 bool HaarDiffusionImpl::centred_on_prior() const { return prior && config_.prior.mode == PriorMode::Centred; }
 
 torch::Tensor HaarDiffusionImpl::denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c) {
-  const torch::Tensor mean = centred_on_prior() ? prior->forward(c.context, c.mask) : torch::Tensor();
+  const torch::Tensor mean = centred_on_prior() ? prior_mean(c) : torch::Tensor();
   return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser, mean);
 }
 
@@ -171,7 +190,7 @@ DiffusionLoss HaarDiffusionImpl::losses(const torch::Tensor& x0, const torch::Te
   DiffusionLoss l;
   torch::Tensor mean;
   if (prior) {
-    mean = prior->forward(c.context, c.mask);
+    mean = prior_mean(c);
     l.prior = prior_mean_loss(x0, mean, mask);
   }
   if (prior_only) {
@@ -183,10 +202,10 @@ DiffusionLoss HaarDiffusionImpl::losses(const torch::Tensor& x0, const torch::Te
   return l;
 }
 
-TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPieceTokenizer& tokenizer,
-                                      const std::vector<std::string>& prompts, torch::Device device) {
-  const TokenBatch b = tokenizer.batch(prompts, text.options().max_length);
-  return text.forward(b.ids.to(device), b.mask.to(device));
+TextCondition encode_with_transformer(HaarDiffusionImpl& net, const WordPieceTokenizer& tokenizer, const std::vector<std::string>& prompts,
+                                      torch::Device device) {
+  const TokenBatch b = tokenizer.batch(prompts, net.text->options().max_length);
+  return net.encode_tokens(b.ids.to(device), b.mask.to(device));
 }
 
 DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_(dir), device_(device) {
@@ -239,7 +258,8 @@ TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
     if (p.find_first_not_of(" \t\r\n") == std::string::npos) throw ConfigError("empty prompt; describe the hairstyle, e.g. \"long wavy hair\"");
   torch::NoGradGuard no_grad;
   switch (config_.text) {
-    case TextSource::Transformer: return encode_with_transformer(*net_->text, *tokenizer_, prompts, device_);
+    case TextSource::Transformer:
+      return encode_with_transformer(*net_, *tokenizer_, prompts, device_);
     case TextSource::Precomputed: return embeddings_->lookup(prompts).to(device_);
     case TextSource::TorchScript: {
       const TokenBatch b = tokenizer_->batch(prompts, config_.max_tokens);

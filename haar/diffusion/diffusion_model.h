@@ -77,9 +77,17 @@ class HaarDiffusionImpl : public torch::nn::Module {
   UNet unet{nullptr};
   TextTransformer text{nullptr};
   PriorMean prior{nullptr};
+  TextTransformer prior_text{nullptr};  // model.prior.text: own
+
   const DiffusionModelConfig& config() const { return config_; }
   // Whether D is centred on the prior mean (model.prior.mode: centred), which CFG then scales with it.
   bool centred_on_prior() const;
+
+  // The condition of tokens (transformer source): `text`'s encoding, plus prior_text's where there is one.
+  TextCondition encode_tokens(const torch::Tensor& ids, const torch::Tensor& mask);
+  // μ(c), the prior mean of c (needs `prior`): what prior_mean.h's forward gives on the
+  // encoding the prior reads (TextCondition::prior_view with its own encoder, else `context`).
+  torch::Tensor prior_mean(const TextCondition& c);
 
   // D(x; σ, c) for x [B, C, P, P] (normalised latents), sigma [B].
   torch::Tensor denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c);
@@ -142,9 +150,9 @@ class DiffusionModel {
   std::unique_ptr<TorchScriptTextEncoder> torchscript_;
 };
 
-// Text of prompts through a tokenizer and the model's text transformer (training and sampling share it).
-TextCondition encode_with_transformer(TextTransformerImpl& text, const WordPieceTokenizer& tokenizer,
-                                      const std::vector<std::string>& prompts, torch::Device device);
+// Text of prompts through a tokenizer and the model's text transformers (training and sampling share it).
+TextCondition encode_with_transformer(HaarDiffusionImpl& net, const WordPieceTokenizer& tokenizer, const std::vector<std::string>& prompts,
+                                      torch::Device device);
 
 // Writes a model directory atomically enough for readers: each file is replaced atomically; model.yaml
 // last, so a directory with model.yaml is complete. cfg_scale is stored as the model's guidance scale.

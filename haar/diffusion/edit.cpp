@@ -106,14 +106,23 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   // Stage 1: textual inversion against the frozen network.
   for (auto& p : net->parameters()) p.requires_grad_(false);
   net->eval();
+  // A prior with its own encoder reads an embedding of its own, inverted alongside by the prior's loss.
+  const auto with = [&](const torch::Tensor& context, const torch::Tensor& prior_context, std::int64_t rows) {
+    TextCondition c{context, target.mask.repeat({rows, 1})};
+    if (prior_context.defined()) c.prior_context = prior_context, c.prior_mask = target.prior_mask.repeat({rows, 1});
+    return c;
+  };
   torch::Tensor e_opt = target.context.detach().clone().requires_grad_(true);
+  torch::Tensor p_opt = target.has_prior_encoding() ? target.prior_context.detach().clone().requires_grad_(true) : torch::Tensor();
   {
-    torch::optim::Adam adam({e_opt}, torch::optim::AdamOptions(o.lr1));
+    std::vector<torch::Tensor> leaves{e_opt};
+    if (p_opt.defined()) leaves.push_back(p_opt);
+    torch::optim::Adam adam(leaves, torch::optim::AdamOptions(o.lr1));
     std::vector<double> curve;
     for (int k = 0; k < o.steps1; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/inversion", static_cast<std::uint64_t>(k)));
       adam.zero_grad();
-      const torch::Tensor loss = input_loss(*net, x0, mask, {e_opt, target.mask});
+      const torch::Tensor loss = input_loss(*net, x0, mask, with(e_opt, p_opt, 1));
       loss.backward();
       adam.step();
       curve.push_back(loss.item<double>());
@@ -121,7 +130,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     }
     std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
   }
-  const TextCondition optimised{e_opt.detach(), target.mask};
+  const TextCondition optimised = with(e_opt.detach(), p_opt.defined() ? p_opt.detach() : torch::Tensor(), 1);
   {
     const torch::Tensor tokens = target.mask.unsqueeze(-1).to(torch::kFloat);
     result.embedding_shift =
@@ -158,9 +167,12 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
 
   // Stage 3: one row per α, all from the same start (and the same ancestral noise stream).
   const auto states = static_cast<std::int64_t>(o.alphas.size());
-  std::vector<torch::Tensor> ctx;
-  for (double a : o.alphas) ctx.push_back(target.context * a + optimised.context * (1 - a));
-  const TextCondition walk{torch::cat(ctx), target.mask.repeat({states, 1})};
+  std::vector<torch::Tensor> ctx, prior_ctx;
+  for (double a : o.alphas) {
+    ctx.push_back(target.context * a + optimised.context * (1 - a));
+    if (p_opt.defined()) prior_ctx.push_back(target.prior_context * a + optimised.prior_context * (1 - a));
+  }
+  const TextCondition walk = with(torch::cat(ctx), p_opt.defined() ? torch::cat(prior_ctx) : torch::Tensor(), states);
   const torch::Tensor start =
       o.start_from_inversion ? invert_latents(*net, x0, optimised, o.sampling).expand({states, -1, -1, -1}).contiguous() : torch::Tensor();
   const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling, {}, start);

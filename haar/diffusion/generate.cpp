@@ -36,7 +36,7 @@ DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, const 
   const double weight = *o.prior_cfg_scale - (net.centred_on_prior() ? o.cfg_scale : 0.0);
   if (weight == 0) return guided;
   // The prior mean's guidance, set apart from the U-Net's: the conditions are fixed, so μ is computed once.
-  const torch::Tensor mu = net.prior->forward(pair.context, pair.mask);
+  const torch::Tensor mu = net.prior_mean(pair);
   const torch::Tensor shift = weight * (mu.narrow(0, 0, c.batch()) - mu.narrow(0, c.batch(), c.batch()));
   return [guided = std::move(guided), shift, sd = net.config().denoiser.sigma_data, cut = o.prior_sigma_min](const torch::Tensor& x, double sigma) {
     if (sigma < cut) return guided(x, sigma);

@@ -15,6 +15,7 @@ PriorMeanOptions read_prior_mean_options(ConfigReader c) {
   o.width = c.get_in_range("width", o.width, 1, 65536);
   o.loss_weight = c.get_in_range("loss_weight", o.loss_weight, 0.0, 1e6);
   o.mode = c.get_choice("mode", to_string(o.mode), {"centred", "guidance"}) == "guidance" ? PriorMode::Guidance : PriorMode::Centred;
+  o.own_text = c.get_choice("text", "shared", {"shared", "own"}) == "own";
   c.finish();
   return o;
 }

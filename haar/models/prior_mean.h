@@ -24,6 +24,9 @@ struct PriorMeanOptions {
   int width = 256;  // hidden width of the coefficient MLP
   double loss_weight = 1.0;
   PriorMode mode = PriorMode::Centred;
+  // `own`: the prior reads its own text transformer (HaarDiffusion::prior_text), trained with it, so its
+  // features may serve the prior's loss without moving the ones the U-Net reads (docs/eval/report.md).
+  bool own_text = false;
 };
 const char* to_string(PriorMode m);
 

@@ -22,17 +22,7 @@ void check_condition(const TextCondition& c, const std::string& what) {
                      shape_string(c.mask));
 }
 
-}  // namespace
-
-TextCondition null_condition(std::int64_t batch, std::int64_t dim, torch::Device device) {
-  if (batch < 0 || dim <= 0)
-    throw ShapeError("null_condition: batch must be >= 0 and dim > 0, got batch " + std::to_string(batch) +
-                     ", dim " + std::to_string(dim));
-  const auto f = torch::TensorOptions().dtype(torch::kFloat32).device(device);
-  return {torch::zeros({batch, 1, dim}, f), torch::ones({batch, 1}, f.dtype(torch::kBool))};
-}
-
-TextCondition concat_conditions(const std::vector<TextCondition>& parts) {
+TextCondition concat_plain(const std::vector<TextCondition>& parts) {
   if (parts.empty()) throw ShapeError("concat_conditions: no conditions to concatenate");
   for (std::size_t i = 0; i < parts.size(); ++i)
     check_condition(parts[i], "concat_conditions: part " + std::to_string(i));
@@ -67,7 +57,7 @@ TextCondition concat_conditions(const std::vector<TextCondition>& parts) {
   return {torch::cat(contexts, 0), torch::cat(masks, 0)};
 }
 
-TextCondition drop_condition(const TextCondition& c, const torch::Tensor& drop) {
+TextCondition drop_plain(const TextCondition& c, const torch::Tensor& drop) {
   check_condition(c, "drop_condition");
   const std::int64_t B = c.batch(), L = c.context.size(1);
   if (!drop.defined() || drop.dim() != 1 || drop.size(0) != B)
@@ -81,7 +71,7 @@ TextCondition drop_condition(const TextCondition& c, const torch::Tensor& drop) 
   return {context, mask};
 }
 
-TextCondition select_rows(const TextCondition& c, const torch::Tensor& index) {
+TextCondition select_plain(const TextCondition& c, const torch::Tensor& index) {
   check_condition(c, "select_rows");
   if (!index.defined() || index.dim() != 1 || !(index.scalar_type() == torch::kLong || index.scalar_type() == torch::kInt))
     throw ShapeError("select_rows: index must be a 1-D int64/int32 tensor, got " + shape_string(index));
@@ -93,6 +83,47 @@ TextCondition select_rows(const TextCondition& c, const torch::Tensor& index) {
   }
   const torch::Tensor i = index.to(c.context.device(), torch::kLong);
   return {c.context.index_select(0, i), c.mask.index_select(0, i)};
+}
+
+// `main` with the prior encoding `op` gives on the inputs' prior views, where any input has one.
+template <typename Op>
+TextCondition keep_prior_encoding(TextCondition main, const std::vector<const TextCondition*>& inputs, const Op& op) {
+  if (std::none_of(inputs.begin(), inputs.end(), [](const TextCondition* c) { return c->has_prior_encoding(); })) return main;
+  std::vector<TextCondition> views;
+  for (const TextCondition* c : inputs) views.push_back(c->prior_view());
+  const TextCondition prior = op(views);
+  main.prior_context = prior.context;
+  main.prior_mask = prior.mask;
+  return main;
+}
+
+}  // namespace
+
+TextCondition null_condition(std::int64_t batch, std::int64_t dim, torch::Device device) {
+  if (batch < 0 || dim <= 0)
+    throw ShapeError("null_condition: batch must be >= 0 and dim > 0, got batch " + std::to_string(batch) + ", dim " + std::to_string(dim));
+  const auto f = torch::TensorOptions().dtype(torch::kFloat32).device(device);
+  return {torch::zeros({batch, 1, dim}, f), torch::ones({batch, 1}, f.dtype(torch::kBool))};
+}
+
+TextCondition TextCondition::to(torch::Device device) const {
+  TextCondition c{context.to(device), mask.to(device)};
+  if (has_prior_encoding()) c.prior_context = prior_context.to(device), c.prior_mask = prior_mask.to(device);
+  return c;
+}
+
+TextCondition concat_conditions(const std::vector<TextCondition>& parts) {
+  std::vector<const TextCondition*> inputs;
+  for (const auto& p : parts) inputs.push_back(&p);
+  return keep_prior_encoding(concat_plain(parts), inputs, [](const std::vector<TextCondition>& v) { return concat_plain(v); });
+}
+
+TextCondition drop_condition(const TextCondition& c, const torch::Tensor& drop) {
+  return keep_prior_encoding(drop_plain(c, drop), {&c}, [&](const std::vector<TextCondition>& v) { return drop_plain(v[0], drop); });
+}
+
+TextCondition select_rows(const TextCondition& c, const torch::Tensor& index) {
+  return keep_prior_encoding(select_plain(c, index), {&c}, [&](const std::vector<TextCondition>& v) { return select_plain(v[0], index); });
 }
 
 }  // namespace haar

@@ -84,7 +84,7 @@ class ConditionSource {
     if (source_ != TextSource::Transformer) return select_rows(fixed_, index.to(device_));
     torch::Tensor ids = tokens_.ids.index_select(0, index), mask = tokens_.mask.index_select(0, index);
     const std::int64_t L = mask.any(0).nonzero().max().item<std::int64_t>() + 1;  // trim shared padding
-    return net.text->forward(ids.slice(1, 0, L).to(device_), mask.slice(1, 0, L).to(device_));
+    return net.encode_tokens(ids.slice(1, 0, L).to(device_), mask.slice(1, 0, L).to(device_));
   }
 
  private:
@@ -159,7 +159,19 @@ WarmStart warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store)
   const std::vector<std::string> fresh = restore_state_keeping_new(*net, from, source.dir() / "diffusion.safetensors");
   spdlog::info("warm start from {}: {} tensors copied, {} newly initialised{}{}", c.init_from, from.size(), fresh.size(),
                fresh.empty() ? "" : ", e.g. ", fresh.empty() ? "" : fresh.front());
-  return {named_state(*net), std::find(fresh.begin(), fresh.end(), "prior.mean") != fresh.end()};
+  TensorMap state = named_state(*net);
+  // A new prior encoder starts as the source's text encoder: the features the prior's loss then moves
+  // for the prior alone (model.prior.text: own).
+  int seeded = 0;
+  for (const std::string& name : fresh) {
+    if (name.rfind("prior_text.", 0) != 0) continue;
+    const auto it = from.find(name.substr(std::string("prior_").size()));
+    if (it == from.end() || !it->second.sizes().equals(state.at(name).sizes())) continue;
+    state[name] = it->second;
+    ++seeded;
+  }
+  if (seeded > 0) spdlog::info("warm start: the prior's text encoder starts as the source's ({} tensors)", seeded);
+  return {state, std::find(fresh.begin(), fresh.end(), "prior.mean") != fresh.end()};
 }
 
 // The data's per-texel mean of the normalised guide maps, jittered as training draws them: where a fresh
