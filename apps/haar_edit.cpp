@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
     DiffusionModel model(model_dir, device);
     o.sampling.prior_cfg_scale = model.prior_cfg_scale();
     o.sampling.prior_sigma_min = model.prior_sigma_min();
+    o.sampling.prior_replaces_cfg = model.prior_replaces_cfg();
     const Head head = load_configured_head(HeadConfig{});
     const ScalpMap guides = guide_scalp(head, model.config().guide_resolution);
     const LatentMap in = input_latents(input, model, guides);

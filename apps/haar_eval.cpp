@@ -65,10 +65,11 @@ int main(int argc, char** argv) {
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
     o.sampling.cfg_scale = resolve_cfg(*cfg_opt, o.sampling.cfg_scale, model.cfg_scale());
-    const PriorSampling prior =
-        resolve_prior_options(prior_flags, model.prior_cfg_scale(), model.prior_sigma_min(), static_cast<bool>(model.net()->prior));
+    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
+                                                      static_cast<bool>(model.net()->prior));
     o.sampling.prior_cfg_scale = prior.scale;
     o.sampling.prior_sigma_min = prior.sigma_min;
+    o.sampling.prior_replaces_cfg = prior.replaces_cfg;
     o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());

@@ -170,10 +170,11 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
-    const PriorSampling prior =
-        resolve_prior_options(prior_flags, model.prior_cfg_scale(), model.prior_sigma_min(), static_cast<bool>(model.net()->prior));
+    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
+                                                      static_cast<bool>(model.net()->prior));
     g.prior_cfg_scale = prior.scale;
     g.prior_sigma_min = prior.sigma_min;
+    g.prior_replaces_cfg = prior.replaces_cfg;
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
@@ -199,6 +200,7 @@ int main(int argc, char** argv) {
                                                 {"cfg", fmt::format("{}", g.cfg_scale)},
                                                 {"prior_cfg", g.prior_cfg_scale ? fmt::format("{}", *g.prior_cfg_scale) : "cfg"},
                                                 {"prior_sigma_min", fmt::format("{}", g.prior_sigma_min)},
+                                                {"prior_shift", g.prior_replaces_cfg ? "replace" : "add"},
                                                 {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
                                                 {"classifier_scale", fmt::format("{}", g.guidance.scale)},
                                                 {"texture_guidance", fmt::format("{}", g.texture.scale)}});

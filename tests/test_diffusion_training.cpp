@@ -601,6 +601,17 @@ TEST_CASE("model.prior.text: own trains a prior encoder beside the U-Net's, whic
   g.prior_cfg_scale = 2.0;
   const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
   CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g) - plain, (1 - skip) * 2.0 * (mu - mu_u), 1e-4, 1e-4));
+  // prior_replaces_cfg: there the step is the unconditional D plus the same term, whatever the CFG scale.
+  g.prior_replaces_cfg = true;
+  const torch::Tensor replaced = haar::sample_latents(*model.net(), c, {0, 1}, g);
+  haar::GenerateOptions u = g;
+  u.cfg_scale = 0.0;
+  u.prior_cfg_scale.reset();
+  CHECK(torch::allclose(replaced - haar::sample_latents(*model.net(), c, {0, 1}, u), (1 - skip) * 2.0 * (mu - mu_u), 1e-4, 1e-4));
+  g.prior_sigma_min = 1.01 * g.sigma_max;  // below the cut: plain CFG again
+  CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g), plain, 1e-5, 1e-5));
+  g.prior_sigma_min = 0.0;
+  g.prior_replaces_cfg = false;
 
   // An edit inverts the prior's embedding alongside the U-Net's and walks both.
   haar::EditOptions e;

@@ -66,16 +66,23 @@ void add_prior_options(CLI::App& app, PriorFlags& f) {
                                               "The prior mean's guidance acts only at noise levels σ >= this, where the layout is decided; "
                                               "default: the model's sampling.prior_sigma_min, else 0 (every σ)")
                            ->check(CLI::Range(0.0, 1e4));
+  f.shift_option = app.add_option("--prior-shift", f.shift,
+                                  "Where the prior mean's guidance acts: add it to the U-Net's CFG, or replace that CFG by the U-Net's "
+                                  "unconditional D plus the prior's class shift (a class the U-Net follows is then not counted twice); "
+                                  "default: the model's sampling.prior_shift, else add")
+                       ->check(CLI::IsMember({"add", "replace"}))
+                       ->default_str("");
 }
 
-PriorSampling resolve_prior_options(const PriorFlags& f, std::optional<double> model_scale, double model_sigma_min, bool model_has_prior) {
-  for (const CLI::Option* o : {f.scale_option, f.sigma_min_option})
+PriorSampling resolve_prior_options(const PriorFlags& f, const PriorSampling& model, bool model_has_prior) {
+  for (const CLI::Option* o : {f.scale_option, f.sigma_min_option, f.shift_option})
     if (o->count() && !model_has_prior)
       throw ConfigError(o->get_name() + ": the model has no prior mean (model.prior); drop the flag or use a model trained with one");
   PriorSampling p;
-  p.scale = f.scale_option->count() ? std::optional<double>(f.scale) : model_scale;
-  if (!f.scale_option->count() && model_scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model_scale);
-  p.sigma_min = f.sigma_min_option->count() ? f.sigma_min : model_sigma_min;
+  p.scale = f.scale_option->count() ? std::optional<double>(f.scale) : model.scale;
+  if (!f.scale_option->count() && model.scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model.scale);
+  p.sigma_min = f.sigma_min_option->count() ? f.sigma_min : model.sigma_min;
+  p.replaces_cfg = f.shift_option->count() ? f.shift == "replace" : model.replaces_cfg;
   return p;
 }
 

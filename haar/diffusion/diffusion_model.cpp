@@ -218,6 +218,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
   if (sampling.has("prior_cfg_scale")) prior_cfg_scale_ = sampling.get_in_range("prior_cfg_scale", 1.0, -100.0, 100.0);
   prior_sigma_min_ = sampling.get_in_range("prior_sigma_min", prior_sigma_min_, 0.0, 1e4);
+  prior_replaces_cfg_ = sampling.get_choice("prior_shift", "add", {"add", "replace"}) == "replace";
   sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {

@@ -131,6 +131,9 @@ class DiffusionModel {
   std::optional<double> prior_cfg_scale() const { return prior_cfg_scale_; }
   // The σ below which that guidance stops (`sampling.prior_sigma_min`, GenerateOptions::prior_sigma_min; 0).
   double prior_sigma_min() const { return prior_sigma_min_; }
+  // Whether that guidance replaces the U-Net's there (`sampling.prior_shift: replace`,
+  // GenerateOptions::prior_replaces_cfg) rather than adding to it (`add`, the default).
+  bool prior_replaces_cfg() const { return prior_replaces_cfg_; }
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
@@ -142,6 +145,7 @@ class DiffusionModel {
   double cfg_scale_ = 1.5;
   std::optional<double> prior_cfg_scale_;
   double prior_sigma_min_ = 0.0;
+  bool prior_replaces_cfg_ = false;
   torch::Device device_;
   HaarDiffusion net_{nullptr};
   StrandVAE vae_{nullptr};

@@ -22,25 +22,31 @@ namespace {
 // Guided D(x; σ) for the rows of `c`, cond and uncond in one batch; counts evaluations into `done`.
 DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, const GenerateOptions& o, std::int64_t& done, std::int64_t total,
                           const SampleProgressFn& progress) {
-  const TextCondition pair = concat_conditions({c, null_condition(c.batch(), c.dim(), c.context.device())});
-  DenoiseFn guided = classifier_free_guidance(
-      [&net, pair, &done, total, progress, b = c.batch()](const torch::Tensor& x2, double sigma) {
-        const torch::Tensor d = net.denoise(x2, torch::full({x2.size(0)}, sigma, x2.options()), pair);
-        done += b;
-        if (progress) progress(done, total);
-        return d;
-      },
-      o.cfg_scale);
+  const TextCondition null = null_condition(c.batch(), c.dim(), c.context.device());
+  const TextCondition pair = concat_conditions({c, null});
+  // D for the rows of `rows`, each counted as one evaluation of its sample.
+  const auto evaluate = [&net, &done, total, progress, b = c.batch()](const TextCondition& rows) {
+    return [&net, rows, &done, total, progress, b](const torch::Tensor& x, double sigma) {
+      const torch::Tensor d = net.denoise(x, torch::full({x.size(0)}, sigma, x.options()), rows);
+      done += b;
+      if (progress) progress(done, total);
+      return d;
+    };
+  };
+  DenoiseFn guided = classifier_free_guidance(evaluate(pair), o.cfg_scale);
   if (!net.prior || !o.prior_cfg_scale) return guided;
-  // Plain CFG already scales a centred prior mean's shift by s; a guidance-mode one is not in D at all.
-  const double weight = *o.prior_cfg_scale - (net.centred_on_prior() ? o.cfg_scale : 0.0);
-  if (weight == 0) return guided;
+  // Replacing, the U-Net's conditional branch is left out where the prior acts; adding, plain CFG already
+  // scales a centred prior mean's shift by s, and a guidance-mode one is not in D at all.
+  const double weight = *o.prior_cfg_scale - (!o.prior_replaces_cfg && net.centred_on_prior() ? o.cfg_scale : 0.0);
+  if (weight == 0 && !o.prior_replaces_cfg) return guided;
   // The prior mean's guidance, set apart from the U-Net's: the conditions are fixed, so μ is computed once.
   const torch::Tensor mu = net.prior_mean(pair);
   const torch::Tensor shift = weight * (mu.narrow(0, 0, c.batch()) - mu.narrow(0, c.batch(), c.batch()));
-  return [guided = std::move(guided), shift, sd = net.config().denoiser.sigma_data, cut = o.prior_sigma_min](const torch::Tensor& x, double sigma) {
+  const DenoiseFn above = o.prior_replaces_cfg ? DenoiseFn(evaluate(null)) : guided;
+  return [guided = std::move(guided), above, shift, sd = net.config().denoiser.sigma_data, cut = o.prior_sigma_min](const torch::Tensor& x,
+                                                                                                                    double sigma) {
     if (sigma < cut) return guided(x, sigma);
-    return guided(x, sigma) + (1.0 - edm::c_skip(sigma, sd)) * shift;
+    return above(x, sigma) + (1.0 - edm::c_skip(sigma, sd)) * shift;
   };
 }
 

@@ -36,6 +36,10 @@ struct GenerateOptions {
   // The prior term acts only where σ >= this: below it the U-Net has formed the strands, and a class mean
   // added on top of them double-counts it (a pixie prompt grows strands standing off the head).
   double prior_sigma_min = 0.0;
+  // Where the prior term acts, it replaces the U-Net's guidance instead of adding to it: D_u + (1 − c_skip)·
+  // s_prior·(μ_c − μ_u), so a class the U-Net already follows (length) is not counted twice, and one
+  // network evaluation per step suffices there.
+  bool prior_replaces_cfg = false;
   std::uint64_t seed = 0;
   int batch = 8;  // samples denoised together (each is two rows with CFG)
   AttributeGuidance guidance;  // classifier guidance on top of CFG (attribute_guidance.h); off by default

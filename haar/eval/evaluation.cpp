@@ -327,6 +327,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                    {"cfg", o.sampling.cfg_scale},
                    {"prior_cfg", o.sampling.prior_cfg_scale ? nlohmann::json(*o.sampling.prior_cfg_scale) : nlohmann::json()},
                    {"prior_sigma_min", o.sampling.prior_sigma_min},
+                   {"prior_shift", o.sampling.prior_replaces_cfg ? "replace" : "add"},
                    {"sampler", to_string(o.sampling.sampler.sampler)},
                    {"seed", o.sampling.seed},
                    {"candidates", o.candidates},
@@ -349,8 +350,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
         s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
           << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
           << o.sampling.cfg_scale
-          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{})", *o.sampling.prior_cfg_scale,
-                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "")
+          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{}{})", *o.sampling.prior_cfg_scale,
+                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "",
+                                                       o.sampling.prior_replaces_cfg ? ", replacing CFG there" : "")
                                          : "")
           << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
           << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
