@@ -86,5 +86,5 @@ head:
   obj: ""
   scalp_resolution: 64
   cache_dir: ""
-init_from: data/models/default
+init_from: runs/diffusion_texel_text/model      # stage 3, the default without its prior
 objective: prior_mean

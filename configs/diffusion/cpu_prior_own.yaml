@@ -1,8 +1,8 @@
-# The prior mean for sampling-time guidance with a text encoder of its own (docs/eval/report.md, "A prior
-# mean used only at sampling"): the default model (stage 3) plus `model.prior` in `mode: guidance` and
-# `text: own`. Only the prior trains here, with its encoder, which starts as the default's; the U-Net and the
-# encoder it reads stay the default's bit for bit, so the model samples as the default does until the
-# prior's guidance is asked for (sampling.prior_cfg_scale, --prior-cfg, --prior-sigma-min).
+# The shipped default's last stage (scripts/make_default_model.sh; docs/eval/report.md, "A prior mean with its
+# own text encoder"): stage 3 plus `model.prior` in `mode: guidance` and `text: own`. Only the prior trains
+# here, with its encoder, which starts as stage 3's; the U-Net and the encoder it reads stay stage 3's bit for
+# bit, so the model samples as stage 3 does until the prior's guidance is asked for (sampling.prior_cfg_scale,
+# --prior-cfg, --prior-sigma-min; the script writes 2 and 10 into the default's model.yaml).
 # 3,000 steps, about 13 min on 2 cores. Every key: docs/config.md#diffusion
 #   build/train_diffusion --config configs/diffusion/cpu_prior_own.yaml --out runs/prior_own
 data:
@@ -48,7 +48,7 @@ model:
     weighting: uniform                # soft_min_snr (the reference) | min_snr | snr | uniform (EDM); docs/config.md
     min_snr_gamma: 5.0
   prior:                              # the text-conditioned data mean (docs/config.md)
-    rank: 64
+    rank: 16
     width: 256
     loss_weight: 1.0
     mode: guidance                    # D stays the U-Net's own; the prior enters sampling only
@@ -91,5 +91,5 @@ head:
   obj: ""
   scalp_resolution: 64
   cache_dir: ""
-init_from: data/models/default
+init_from: runs/diffusion_texel_text/model      # stage 3, the default without its prior
 objective: prior_mean

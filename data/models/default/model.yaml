@@ -16,6 +16,7 @@ model:
     texel_mlp_width: 512
     texel_mlp_depth: 3
     texel_mlp_text: true
+    texel_mlp_words: 0
   text:
     encoder: transformer
     vocab: vocab.txt
@@ -23,13 +24,20 @@ model:
     layers: 3
     heads: 4
     max_length: 48
-    frozen: false
+    frozen: true
     embeddings: ""
     module: ""
   denoiser:
     sigma_data: 0.5
     weighting: uniform
     min_snr_gamma: 5
+    loss_metric: normalised
+  prior:
+    rank: 16
+    width: 256
+    loss_weight: 1
+    mode: guidance
+    text: own
   latents:
     guide_resolution: 32
     normalise: whiten
@@ -37,3 +45,5 @@ model:
     whiten_floor: 0.0001
 sampling:
   cfg_scale: 4
+  prior_cfg_scale: 2
+  prior_sigma_min: 10
