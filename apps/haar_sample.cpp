@@ -129,6 +129,8 @@ int main(int argc, char** argv) {
     const ScalpMap guides = guide_scalp(head, P);
     const std::unique_ptr<HeadSdf> sdf = no_collide ? nullptr : std::make_unique<HeadSdf>(load_or_build_head_sdf(head.mesh));
 
+    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
+                                                      static_cast<bool>(model.net()->prior));
     // One row per output: its condition, its label and its noise stream.
     TextCondition cond;
     std::vector<std::string> labels;
@@ -145,6 +147,10 @@ int main(int argc, char** argv) {
         const TextCondition c = load_condition_file(condition).to(device);
         if (c.dim() != model.context_dim())
           throw ConfigError(condition + ": " + std::to_string(c.dim()) + "-d condition, the model wants " + std::to_string(model.context_dim()));
+        if (model.config().prior.own_text && prior.scale && *prior.scale != 0)
+          throw ConfigError(condition +
+                            ": a condition file holds the U-Net's encoding only, and this model's prior mean reads its own text "
+                            "encoder (model.prior.text: own); sample from a prompt, or add --prior-cfg 0");
         prompts = {fs::path(condition).stem().string()};
         rows.push_back(c);
       } else {
@@ -170,8 +176,6 @@ int main(int argc, char** argv) {
     GenerateOptions g;
     g.steps = steps;
     g.cfg_scale = cfg;
-    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
-                                                      static_cast<bool>(model.net()->prior));
     g.prior_cfg_scale = prior.scale;
     g.prior_sigma_min = prior.sigma_min;
     g.prior_replaces_cfg = prior.replaces_cfg;
