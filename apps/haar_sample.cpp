@@ -16,37 +16,12 @@
 #include "haar/geometry/mesh_query.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/strand_renderer.h"
+#include "haar/text/condition_walk.h"
 #include "haar/text/precomputed_embeddings.h"
 #include "haar/text/prompt_file.h"
 
 namespace fs = std::filesystem;
 using namespace haar;
-
-namespace {
-
-// Linear walk between two conditions, padded to a common length. The end states attend to exactly their
-// prompt's tokens (so they equal plain samples of A and B); states in between to the tokens of either.
-// A prior's own encoding (model.prior.text: own) walks alike.
-TextCondition interpolate_conditions(const TextCondition& a, const TextCondition& b, int states) {
-  const auto walk = [states](const TextCondition& ab) {
-    std::vector<torch::Tensor> ctx, mask;
-    for (int k = 0; k < states; ++k) {
-      const double w = static_cast<double>(k) / (states - 1);
-      ctx.push_back(ab.context[0] * (1 - w) + ab.context[1] * w);
-      mask.push_back(k == 0 ? ab.mask[0] : k == states - 1 ? ab.mask[1] : ab.mask[0] | ab.mask[1]);
-    }
-    return TextCondition{torch::stack(ctx), torch::stack(mask)};
-  };
-  const TextCondition ab = concat_conditions({a, b});
-  TextCondition out = walk(ab);
-  if (ab.has_prior_encoding()) {
-    const TextCondition p = walk(ab.prior_view());
-    out.prior_context = p.context, out.prior_mask = p.mask;
-  }
-  return out;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"haar_sample: generate strand hairstyles from a text prompt"};
@@ -136,7 +111,9 @@ int main(int argc, char** argv) {
     std::vector<std::string> labels;
     std::vector<std::uint64_t> noise_ids;
     if (!interpolate.empty()) {
-      cond = interpolate_conditions(model.encode({interpolate[0]}), model.encode({interpolate[1]}), states);
+      std::vector<double> weights;
+      for (int k = 0; k < states; ++k) weights.push_back(static_cast<double>(k) / (states - 1));
+      cond = walk_conditions(model.encode({interpolate[0]}), model.encode({interpolate[1]}), weights);
       for (int k = 0; k < states; ++k) {
         labels.push_back(interpolate[0] + " -> " + interpolate[1] + " " + std::to_string(k) + "/" + std::to_string(states - 1));
         noise_ids.push_back(0);

@@ -7,6 +7,7 @@
 
 #include "haar/core/error.h"
 #include "haar/core/safetensors.h"
+#include "haar/text/condition_walk.h"
 #include "haar/text/precomputed_embeddings.h"
 #include "haar/text/text_condition.h"
 #include "haar/text/torchscript_encoder.h"
@@ -144,6 +145,29 @@ TEST_CASE("a prior encoding (model.prior.text: own) follows its rows through con
   // Without one, nothing is added.
   CHECK(!concat_conditions({null_condition(1, 4)}).has_prior_encoding());
   CHECK(same(null_condition(1, 4).prior_view().context, torch::zeros({1, 1, 4})));
+}
+
+TEST_CASE("walk_conditions: the ends are the conditions themselves, the prior encoding walks alike", "[text]") {
+  torch::manual_seed(5);
+  TextCondition a{torch::randn({1, 2, 4}), bools({{1, 1}})};
+  TextCondition b{torch::randn({1, 3, 4}), bools({{1, 1, 1}})};
+  const TextCondition w = walk_conditions(a, b, {0.0, 0.5, 1.0});
+  REQUIRE(w.context.sizes() == torch::IntArrayRef({3, 3, 4}));
+  CHECK(same(w.context[0].slice(0, 0, 2), a.context[0]));
+  CHECK(same(w.mask[0], bools({{1, 1, 0}})[0]));
+  CHECK(same(w.context[2], b.context[0]));
+  CHECK(same(w.mask[2], b.mask[0]));
+  CHECK(torch::allclose(w.context[1].slice(0, 0, 2), 0.5 * (a.context[0] + b.context[0].slice(0, 0, 2))));
+  CHECK(same(w.mask[1], bools({{1, 1, 1}})[0]));
+  CHECK(!w.has_prior_encoding());
+  a.prior_context = torch::randn({1, 2, 4}), a.prior_mask = a.mask;
+  b.prior_context = torch::randn({1, 3, 4}), b.prior_mask = b.mask;
+  const TextCondition p = walk_conditions(a, b, {0.0, 1.0});
+  REQUIRE(p.has_prior_encoding());
+  CHECK(same(p.prior_context[1], b.prior_context[0]));
+  CHECK(same(p.context[1], b.context[0]));
+  CHECK_THROWS_AS(walk_conditions(concat_conditions({a, a}), b, {0.5}), ShapeError);
+  CHECK_THROWS_AS(walk_conditions(a, b, {}), ShapeError);
 }
 
 TEST_CASE("precomputed embeddings round-trip through safetensors and look up by caption", "[text]") {

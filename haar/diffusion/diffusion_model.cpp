@@ -173,7 +173,7 @@ TextCondition HaarDiffusionImpl::encode_tokens(const torch::Tensor& ids, const t
 }
 
 torch::Tensor HaarDiffusionImpl::prior_mean(const TextCondition& c) {
-  const TextCondition v = prior_text ? c.prior_view() : TextCondition{c.context, c.mask};
+  const TextCondition v = c.prior_view();
   return prior->forward(v.context, v.mask);
 }
 

@@ -9,6 +9,7 @@
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edm.h"
 #include "haar/models/module_state.h"
+#include "haar/text/condition_walk.h"
 
 namespace haar {
 namespace {
@@ -107,9 +108,9 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   for (auto& p : net->parameters()) p.requires_grad_(false);
   net->eval();
   // A prior with its own encoder reads an embedding of its own, inverted alongside by the prior's loss.
-  const auto with = [&](const torch::Tensor& context, const torch::Tensor& prior_context, std::int64_t rows) {
-    TextCondition c{context, target.mask.repeat({rows, 1})};
-    if (prior_context.defined()) c.prior_context = prior_context, c.prior_mask = target.prior_mask.repeat({rows, 1});
+  const auto with = [&](const torch::Tensor& context, const torch::Tensor& prior_context) {
+    TextCondition c{context, target.mask};
+    if (prior_context.defined()) c.prior_context = prior_context, c.prior_mask = target.prior_mask;
     return c;
   };
   torch::Tensor e_opt = target.context.detach().clone().requires_grad_(true);
@@ -122,7 +123,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     for (int k = 0; k < o.steps1; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/inversion", static_cast<std::uint64_t>(k)));
       adam.zero_grad();
-      const torch::Tensor loss = input_loss(*net, x0, mask, with(e_opt, p_opt, 1));
+      const torch::Tensor loss = input_loss(*net, x0, mask, with(e_opt, p_opt));
       loss.backward();
       adam.step();
       curve.push_back(loss.item<double>());
@@ -130,7 +131,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     }
     std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
   }
-  const TextCondition optimised = with(e_opt.detach(), p_opt.defined() ? p_opt.detach() : torch::Tensor(), 1);
+  const TextCondition optimised = with(e_opt.detach(), p_opt.defined() ? p_opt.detach() : torch::Tensor());
   {
     const torch::Tensor tokens = target.mask.unsqueeze(-1).to(torch::kFloat);
     result.embedding_shift =
@@ -167,12 +168,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
 
   // Stage 3: one row per α, all from the same start (and the same ancestral noise stream).
   const auto states = static_cast<std::int64_t>(o.alphas.size());
-  std::vector<torch::Tensor> ctx, prior_ctx;
-  for (double a : o.alphas) {
-    ctx.push_back(target.context * a + optimised.context * (1 - a));
-    if (p_opt.defined()) prior_ctx.push_back(target.prior_context * a + optimised.prior_context * (1 - a));
-  }
-  const TextCondition walk = with(torch::cat(ctx), p_opt.defined() ? torch::cat(prior_ctx) : torch::Tensor(), states);
+  const TextCondition walk = walk_conditions(optimised, target, o.alphas);
   const torch::Tensor start =
       o.start_from_inversion ? invert_latents(*net, x0, optimised, o.sampling).expand({states, -1, -1, -1}).contiguous() : torch::Tensor();
   const torch::Tensor z = sample_latents(*net, walk, std::vector<std::uint64_t>(o.alphas.size(), 0), o.sampling, {}, start);
