@@ -31,6 +31,7 @@
 
 #include "haar/core/app.h"
 #include "haar/core/error.h"
+#include "haar/core/percentile.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
@@ -862,11 +863,12 @@ int main(int argc, char** argv) {
       const TextCondition c = model.encode(caps);
       const torch::Tensor m = mask.to(torch::kFloat);
       std::printf(
-          "\nre-sampled from the references noised to sigma_start (%zu maps, %d Euler steps, CFG %.1f): texture kept, latent RMS to\n"
+          "\nre-sampled from the references noised to sigma_start (%zu maps, %d Euler steps, CFG %.1f): texture and length kept,\n"
+          "the ends' spread (median − 10th percentile of the side/back strands' end heights, median over maps), latent RMS to\n"
           "the reference, median curvature (1/m) per class\n",
           texture_rows, steps, cfg);
-      std::printf("%12s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "rms", "straight",
-                  "wavy", "curly", "kinky");
+      std::printf("%12s %8s %8s %8s %8s | re-sampled: %8s %8s %8s %8s | only noised (σ ≤ 2): same classes\n", "sigma_start", "texture", "length",
+                  "ends cm", "rms", "straight", "wavy", "curly", "kinky");
       struct BangsRow {
         double sigma;
         std::array<int, 5> kept{}, any{};  // per kind: measured as the reference's kind, measured with a fringe
@@ -882,7 +884,8 @@ int main(int argc, char** argv) {
         // σ_start = 0: the references themselves, the row the others are read against.
         const torch::Tensor out =
             sigma > 0 ? sample_latents(*model.net(), c, std::vector<std::uint64_t>(rows.size(), 0), o, {}, start).cpu() : xs.cpu();
-        int kept = 0;
+        int kept = 0, length_kept = 0;
+        std::vector<float> spreads;
         std::map<int, std::vector<float>> curv, noised;
         BangsRow& bangs_row = bangs_table.emplace_back(BangsRow{sigma});
         for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -895,13 +898,16 @@ int main(int argc, char** argv) {
             continue;
           }
           kept += a.attributes.texture == want.texture;
+          length_kept += a.attributes.length == want.length;
+          if (want.length != LengthClass::Buzz && !want.afro) spreads.push_back(a.median_tip_height - a.tip_height);
           curv[static_cast<int>(want.texture)].push_back(a.curvature);
           if (sigma <= 2) noised[static_cast<int>(want.texture)].push_back(measure(start[row].cpu()).curvature);
         }
         const torch::Tensor x_t = xs.slice(0, 0, static_cast<std::int64_t>(texture_rows)).cpu();
         const torch::Tensor out_t = out.slice(0, 0, static_cast<std::int64_t>(texture_rows));
         const double rms = ((out_t - x_t).pow(2) * m).sum().div(m.sum() * out_t.size(0) * C).sqrt().item<double>();
-        std::printf("%12.1f %7.1f%% %8.3f |            ", sigma, 100.0 * kept / static_cast<double>(texture_rows), rms);
+        std::printf("%12.1f %7.1f%% %7.1f%% %8.1f %8.3f |            ", sigma, 100.0 * kept / static_cast<double>(texture_rows),
+                    100.0 * length_kept / static_cast<double>(texture_rows), 100.0 * median(spreads), rms);
         for (auto* table : {&curv, &noised}) {
           for (int t = 0; t < 4; ++t) {
             auto& v = (*table)[t];

@@ -126,6 +126,26 @@ TEST_CASE("length class from where the side and back strands end", "[attributes]
   CHECK(measure_attributes(pixie, head(), l).length == LengthClass::Pixie);
 }
 
+TEST_CASE("ragged ends: the class reads the longest tenth, the median tip the bulk", "[attributes]") {
+  const HeadLandmarks& l = marks();
+  const float shoulder = length_cut_y(LengthClass::Shoulder, l), armpit = length_cut_y(LengthClass::Armpit, l);
+  Strands s;
+  int k = 0;
+  for (const Root& r : roots(side_or_back)) {
+    const float t = (++k % 5 == 0) ? armpit : shoulder;  // one strand in five hangs a class lower
+    s.add_strand(polyline(hanging(r, std::min(t, r.p.y() - 0.02f)), 40));
+  }
+  const AttributeMeasurement m = measure_hair(s, head(), l);
+  CHECK(m.attributes.length == LengthClass::Armpit);
+  CHECK(m.median_tip_length == LengthClass::Shoulder);
+  CHECK(m.median_tip_height == Approx(shoulder).margin(1e-3));
+  CHECK(m.tip_height < m.median_tip_height);
+
+  Strands buzz;
+  for (const Root& r : roots(everywhere)) buzz.add_strand(polyline({r.p, r.p + 0.012f * r.n}, 10));
+  CHECK(measure_hair(buzz, head(), l).median_tip_length == LengthClass::Buzz);  // not read from tips
+}
+
 TEST_CASE("texture and curl radius from curvature along the strands", "[attributes]") {
   const HeadLandmarks& l = marks();
   struct Case {

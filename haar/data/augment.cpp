@@ -8,6 +8,7 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/percentile.h"
 #include "haar/core/rng.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/scalp.h"
@@ -45,13 +46,6 @@ std::optional<Texture> texture_for_curl(float radius, float period) {
   if (period >= 0.08f) return Texture::Wavy;
   if (period >= 0.02f) return Texture::Curly;
   return Texture::Kinky;
-}
-
-float percentile(std::vector<float> v, float q) {
-  if (v.empty()) return 0.f;
-  const auto k = static_cast<std::ptrdiff_t>(std::lround(q * static_cast<float>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[static_cast<std::size_t>(k)];
 }
 
 void require_uniform(const Strands& s, const char* what) {

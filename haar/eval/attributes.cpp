@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "haar/core/error.h"
+#include "haar/core/percentile.h"
 #include "haar/data/synth_length.h"
 #include "haar/geometry/point_cloud.h"
 
@@ -97,14 +98,6 @@ constexpr std::size_t kMaxVolumeStrands = 1500;
 constexpr std::size_t kVolumePointsPerStrand = 25;
 
 // ---- helpers ----------------------------------------------------------------------------------------
-
-float percentile(std::vector<float> v, double q) {
-  if (v.empty()) return 0.f;
-  const auto k = static_cast<std::ptrdiff_t>(std::lround(q * static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[static_cast<std::size_t>(k)];
-}
-float median(std::vector<float> v) { return percentile(std::move(v), 0.5); }
 
 // Indices 0, s, 2s, … of at most `max_count` of n items: a uniform subset independent of any ordering
 // of the strands by region.
@@ -277,11 +270,14 @@ void measure_length(const Strands& s, const std::vector<StrandInfo>& info, const
   }
   m.long_arc_length = percentile(arcs, kLongArcPercentile);
   m.tip_height = percentile(tips, kTipPercentile);
+  m.median_tip_height = median(tips);
   m.afro_size = percentile(extents, kLongArcPercentile);
   if (m.long_arc_length < kBuzzMaxLength) m.attributes.length = LengthClass::Buzz;
   else if (m.attributes.afro) m.attributes.length = afro_length(m.afro_size, l);
   else if (tips.empty()) m.attributes.length = LengthClass::Pixie;
   else m.attributes.length = length_from_tips(m.tip_height, l);
+  const bool from_tips = m.long_arc_length >= kBuzzMaxLength && !m.attributes.afro && !tips.empty();
+  m.median_tip_length = from_tips ? length_from_tips(m.median_tip_height, l) : m.attributes.length;
 }
 
 void measure_texture(const Strands& s, const std::vector<StrandInfo>& info, AttributeMeasurement& m) {

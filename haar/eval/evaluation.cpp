@@ -8,6 +8,7 @@
 
 #include "haar/core/atomic_file.h"
 #include "haar/core/error.h"
+#include "haar/core/percentile.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/data/dataset.h"
@@ -73,11 +74,16 @@ bool allowed(std::uint32_t mask, E v) {
 }
 
 struct Tally {
-  int length = 0, length_hits = 0, length_near = 0, texture = 0, texture_hits = 0, bangs = 0, bangs_hits = 0;
-  void add(const CaptionAttributes& said, const HairAttributes& got) {
+  int length = 0, length_hits = 0, length_near = 0, length_median_hits = 0, texture = 0, texture_hits = 0, bangs = 0, bangs_hits = 0;
+  // Per length-scored hairstyle whose class is read from strand ends: median − 10th-percentile end height.
+  std::vector<float> tip_spreads;
+  void add(const CaptionAttributes& said, const AttributeMeasurement& m) {
+    const HairAttributes& got = m.attributes;
     if (said.length) {
       ++length;
       length_hits += allowed(said.length, got.length);
+      length_median_hits += allowed(said.length, m.median_tip_length);
+      if (got.length != LengthClass::Buzz && !got.afro) tip_spreads.push_back(m.median_tip_height - m.tip_height);
       bool near = false;
       for (LengthClass c : all_length_classes())
         if (allowed(said.length, c) && std::abs(static_cast<int>(c) - static_cast<int>(got.length)) <= 1) near = true;
@@ -88,8 +94,12 @@ struct Tally {
   }
   static double rate(int hits, int n) { return n ? static_cast<double>(hits) / n : std::nan(""); }
   nlohmann::json json() const {
-    return {{"length_exact", rate(length_hits, length)}, {"length_within_one", rate(length_near, length)},
-            {"texture", rate(texture_hits, texture)}, {"bangs", rate(bangs_hits, bangs)},
+    return {{"length_exact", rate(length_hits, length)},
+            {"length_within_one", rate(length_near, length)},
+            {"length_median_tip", rate(length_median_hits, length)},
+            {"tip_spread_m", tip_spreads.empty() ? std::nan("") : median(tip_spreads)},
+            {"texture", rate(texture_hits, texture)},
+            {"bangs", rate(bangs_hits, bangs)},
             {"counts", {{"length", length}, {"texture", texture}, {"bangs", bangs}}}};
   }
 };
@@ -134,6 +144,7 @@ class Confusion {
 };
 
 std::string pct(double v) { return std::isnan(v) ? "—" : fmt::format("{:.1f} %", 100 * v); }
+std::string cm(double metres) { return std::isnan(metres) ? "—" : fmt::format("{:.1f} cm", 100 * metres); }
 
 }  // namespace
 
@@ -237,8 +248,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     const std::size_t k = described[p];
     const LatentMap& m = ref_maps[k];
     const torch::Tensor x0 = model.config().latents.normalise(m.latents.to(device).unsqueeze(0), m.mask.to(device).view({1, 1, P, P}));
-    ceiling_stored.add(said[p], measure_attributes(ref.dense[k], head, landmarks));
-    ceiling_decoded.add(said[p], measure_attributes(decode(x0[0], 2000000 + k).dense, head, landmarks));
+    ceiling_stored.add(said[p], measure_hair(ref.dense[k], head, landmarks));
+    ceiling_decoded.add(said[p], measure_hair(decode(x0[0], 2000000 + k).dense, head, landmarks));
     ceiling_bar.tick();
   }
   ceiling_bar.done();
@@ -255,12 +266,17 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     const torch::Tensor zf = generate(rows, 1000000, "faithfulness");
     Progress bar("measure", static_cast<std::int64_t>(rows.size()));
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      const HairAttributes got = measure_attributes(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
-      (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], got);
+      const AttributeMeasurement m = measure_hair(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
+      const HairAttributes& got = m.attributes;
+      (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], m);
       length_confusion.add(said[owner[i]].length, got.length);
       texture_confusion.add(said[owner[i]].texture, got.texture);
       bangs_confusion.add(said[owner[i]].bangs, got.bangs);
-      per_prompt.push_back({{"prompt", rows[i]}, {"length", to_string(got.length)}, {"texture", to_string(got.texture)}, {"bangs", to_string(got.bangs)}});
+      per_prompt.push_back({{"prompt", rows[i]},
+                            {"length", to_string(got.length)},
+                            {"length_median_tip", to_string(m.median_tip_length)},
+                            {"texture", to_string(got.texture)},
+                            {"bangs", to_string(got.bangs)}});
       bar.tick();
     }
     bar.done();
@@ -371,8 +387,15 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                                             std::tuple{"texture", "texture", heldout.texture}, std::tuple{"bangs", "bangs", heldout.bangs}})
           s << "| " << label << " | " << pct(hj[key].get<double>()) << " | " << pct(cs[key].get<double>()) << " | " << pct(cd[key].get<double>())
             << " | " << n << " |\n";
+        s << fmt::format("| length read from the median strand end (diagnostic) | {} | {} | {} | {} |\n", pct(hj["length_median_tip"].get<double>()),
+                         pct(cs["length_median_tip"].get<double>()), pct(cd["length_median_tip"].get<double>()), heldout.length);
         s << "\nThe reference columns score each phrasing on the held-out hairstyle it was written from: as stored, and encoded, "
-             "then decoded and upsampled as a sample is (what a perfect denoiser could reach).\n\n";
+             "then decoded and upsampled as a sample is (what a perfect denoiser could reach).\n\n"
+          << "The length class is read from the lowest tenth of the side and back strands' ends, so ends that spread over more "
+             "than one band read as the longer class; the diagnostic row reads the median end instead. The ends' spread, "
+             "median minus 10th percentile of their heights (median over hairstyles): "
+          << fmt::format("{} generated, {} in the references as stored, {} decoded as samples are.\n\n", cm(hj["tip_spread_m"].get<double>()),
+                         cm(cs["tip_spread_m"].get<double>()), cm(cd["tip_spread_m"].get<double>()));
         if (!o.user_prompts.empty())
           s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture " << pct(user.json()["texture"].get<double>())
             << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
