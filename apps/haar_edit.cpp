@@ -110,9 +110,7 @@ int main(int argc, char** argv) {
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
-    o.sampling.prior_cfg_scale = model.prior_cfg_scale();
-    o.sampling.prior_sigma_min = model.prior_sigma_min();
-    o.sampling.prior_replaces_cfg = model.prior_replaces_cfg();
+    use_model_prior_guidance(o, model);
     const Head head = load_configured_head(HeadConfig{});
     const ScalpMap guides = guide_scalp(head, model.config().guide_resolution);
     const LatentMap in = input_latents(input, model, guides);

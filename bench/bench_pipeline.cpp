@@ -1,6 +1,7 @@
 // The product's benchmark table (docs/benchmarks.md): U-Net forward at the cpu and paper configs,
 // haar_sample end to end with its split, VAE decoding of 100k strands, upsampling, rendering and the
-// synthesis of one hairstyle — with machine, threads and LibTorch version. Writes JSON and Markdown.
+// synthesis of one hairstyle, haar_edit with its default settings — with machine, threads and LibTorch
+// version. Writes JSON and Markdown.
 #include <spdlog/spdlog.h>
 #include <sys/utsname.h>
 
@@ -18,6 +19,7 @@
 #include "haar/data/synth.h"
 #include "haar/data/synth_config.h"
 #include "haar/diffusion/diffusion_model.h"
+#include "haar/diffusion/edit.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
@@ -53,13 +55,15 @@ int main(int argc, char** argv) {
   add_common_options(app, common);
   std::string model_dir = (data_dir() / "models" / "default").string(), json_out = "out/bench/pipeline.json", md_out = "out/bench/pipeline.md";
   int runs = 3, steps = 50;
-  bool paper = true;
+  bool paper = true, edit = true;
   std::int64_t strands = 100000;
   app.add_option("--model", model_dir, "Model directory for the end-to-end run")->capture_default_str();
   app.add_option("--runs", runs, "Timed runs per micro-benchmark (median)")->capture_default_str();
   app.add_option("--steps", steps, "Sampling steps of the end-to-end run")->capture_default_str();
   app.add_option("--strands", strands, "Dense strands of the end-to-end run")->capture_default_str();
   app.add_option("--paper", paper, "Also time the paper-config U-Net (860 M parameters, ~3.5 GB)")->capture_default_str();
+  app.add_option("--edit", edit, "Also time haar_edit with configs/edit.yaml's defaults on the end-to-end hairstyle (~2.5 min)")
+      ->capture_default_str();
   app.add_option("--json", json_out, "JSON output")->capture_default_str();
   app.add_option("--md", md_out, "Markdown table output")->capture_default_str();
   return run_app(app, argc, argv, [&] {
@@ -179,6 +183,40 @@ int main(int argc, char** argv) {
         rows.push_back({"  · denoising (CFG pair per step, bf16)", p_denoise});
         const double rest = p_text + p_decode + p_write;
         rows.push_back({fmt::format("  · text + decoding + upsampling + push-out + writing ({:.1f} % of the total)", 100 * rest / p_total), rest});
+      }
+
+      // haar_edit as the tool runs it with configs/edit.yaml (issue #6: ≤ 3 min on 2 cores), on the hairstyle
+      // above: inversion, fine-tuning, the α walk, then every state upsampled to the tool's 20k strands,
+      // pushed out of the head and written.
+      if (edit) {
+        EditOptions eo = read_edit_options(ConfigReader::from_file(config_dir() / "edit.yaml").section("edit", true));
+        check_edit_options(eo);
+        use_model_prior_guidance(eo, model);
+        eo.sampling.seed = common.seed;
+        constexpr std::int64_t kEditStrands = 20000;
+        const EditResult r = edit_latents(model, map, "short hair", eo);
+        auto te = Clock::now();
+        const ScalpMap edit_target = load_or_build_scalp_map(head.scalp, resolution_for_strands(head.scalp, kEditStrands), head_fingerprint(head));
+        for (std::size_t i = 0; i < r.latents.size(); ++i) {
+          const DecodedHairstyle h = decode_hairstyle(model, r.latents[i], guides, edit_target, {}, kEditStrands, &sdf);
+          write_hairstyle_files("out/bench/edit/state_" + std::to_string(i), h.dense, h.guides, h.map, head, {"data", "png"}, {{"prompt", "bench"}});
+        }
+        const double e_states = since(te), e_total = r.seconds[0] + r.seconds[1] + r.seconds[2] + e_states;
+        j["haar_edit"] = {{"inversion_s", r.seconds[0]},
+                          {"finetune_s", r.seconds[1]},
+                          {"walk_s", r.seconds[2]},
+                          {"states_s", e_states},
+                          {"total_s", e_total},
+                          {"steps1", eo.steps1},
+                          {"steps2", eo.finetune ? eo.steps2 : 0},
+                          {"states", r.latents.size()}};
+        rows.push_back({fmt::format("haar_edit, configs/edit.yaml ({} inversion + {} fine-tuning steps, {} states of {}k strands; excl. model load)",
+                                    eo.steps1, eo.finetune ? eo.steps2 : 0, r.latents.size(), kEditStrands / 1000),
+                        e_total});
+        rows.push_back({"  · textual inversion", r.seconds[0]});
+        rows.push_back({"  · fine-tuning a copy of the denoiser", r.seconds[1]});
+        rows.push_back({fmt::format("  · the α walk ({} sampling runs)", r.latents.size()), r.seconds[2]});
+        rows.push_back({"  · upsampling, decoding and writing the states", e_states});
       }
 
       // Components on their own.

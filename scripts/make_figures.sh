@@ -5,7 +5,7 @@
 #   docs/images/edit_strip.png        haar_edit of a "long straight hair" sample → "short hair"   ~4 min
 #   docs/eval/edit*.json              that edit's measurements: with and without fine-tuning, and from noise
 #   docs/eval/                        haar_eval report                                             ~7 min
-#   docs/benchmarks.json, out/bench/  bench_pipeline and bench_unet                               ~6 min
+#   docs/benchmarks.json, out/bench/  bench_pipeline (a default haar_edit included) and bench_unet  ~9 min
 set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${HAAR_MODEL:-data/models/default}

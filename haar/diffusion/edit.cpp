@@ -55,6 +55,12 @@ void check_edit_options(const EditOptions& o) {
   if (o.sampling.steps < 2) throw ConfigError("edit: start 'inversion' needs at least 2 sampling steps");
 }
 
+void use_model_prior_guidance(EditOptions& o, const DiffusionModel& model) {
+  o.sampling.prior_cfg_scale = model.prior_cfg_scale();
+  o.sampling.prior_sigma_min = model.prior_sigma_min();
+  o.sampling.prior_replaces_cfg = model.prior_replaces_cfg();
+}
+
 EditOptions read_edit_options(ConfigReader c) {
   EditOptions o;
   o.steps1 = c.get_in_range("steps1", o.steps1, 1, 1000000);

@@ -41,6 +41,9 @@ struct EditOptions {
 
 // Reads (and finishes) an `edit:` section (configs/edit.yaml).
 EditOptions read_edit_options(ConfigReader section);
+// The model's own prior-mean guidance (model.yaml sampling.prior_*), which stage 3 samples with, as
+// haar_sample does: the walk's conditions carry the prior's inverted embedding too.
+void use_model_prior_guidance(EditOptions& options, const DiffusionModel& model);
 // ConfigError for combinations that cannot work (inversion with the ancestral sampler or one step);
 // edit_latents checks too, and tools call it once their flags have overridden the config.
 void check_edit_options(const EditOptions& options);
