@@ -82,7 +82,7 @@ void print_info(const std::string& path, const Strands& s, const Head& head, con
   const AttributeMeasurement m = measure_hair(s, head, landmarks);
   std::printf("  measured           length %s, texture %s, bangs %s%s\n", to_string(m.attributes.length).c_str(),
               to_string(m.attributes.texture).c_str(), to_string(m.attributes.bangs).c_str(), m.attributes.afro ? ", afro" : "");
-  if (m.attributes.length != LengthClass::Buzz && !m.attributes.afro)
+  if (m.length_from_tips)
     std::printf("  length numbers     lowest points of side/back strands: 10th percentile y %.3f m (%s), median %.3f m (%s)\n", m.tip_height,
                 to_string(m.attributes.length).c_str(), m.median_tip_height, to_string(m.median_tip_length).c_str());
   std::printf("  texture numbers    curvature %.1f /m, curl radius %.1f mm, periodic %.0f %% of strands\n", m.curvature, 1e3 * m.curl_radius,

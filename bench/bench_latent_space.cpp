@@ -899,7 +899,7 @@ int main(int argc, char** argv) {
           }
           kept += a.attributes.texture == want.texture;
           length_kept += a.attributes.length == want.length;
-          if (want.length != LengthClass::Buzz && !want.afro) spreads.push_back(a.median_tip_height - a.tip_height);
+          if (a.length_from_tips) spreads.push_back(a.median_tip_height - a.tip_height);
           curv[static_cast<int>(want.texture)].push_back(a.curvature);
           if (sigma <= 2) noised[static_cast<int>(want.texture)].push_back(measure(start[row].cpu()).curvature);
         }

@@ -143,7 +143,10 @@ TEST_CASE("ragged ends: the class reads the longest tenth, the median tip the bu
 
   Strands buzz;
   for (const Root& r : roots(everywhere)) buzz.add_strand(polyline({r.p, r.p + 0.012f * r.n}, 10));
-  CHECK(measure_hair(buzz, head(), l).median_tip_length == LengthClass::Buzz);  // not read from tips
+  CHECK(m.length_from_tips);
+  const AttributeMeasurement b = measure_hair(buzz, head(), l);
+  CHECK(!b.length_from_tips);
+  CHECK(b.median_tip_length == LengthClass::Buzz);  // not read from tips
 }
 
 TEST_CASE("texture and curl radius from curvature along the strands", "[attributes]") {

@@ -276,8 +276,8 @@ void measure_length(const Strands& s, const std::vector<StrandInfo>& info, const
   else if (m.attributes.afro) m.attributes.length = afro_length(m.afro_size, l);
   else if (tips.empty()) m.attributes.length = LengthClass::Pixie;
   else m.attributes.length = length_from_tips(m.tip_height, l);
-  const bool from_tips = m.long_arc_length >= kBuzzMaxLength && !m.attributes.afro && !tips.empty();
-  m.median_tip_length = from_tips ? length_from_tips(m.median_tip_height, l) : m.attributes.length;
+  m.length_from_tips = m.long_arc_length >= kBuzzMaxLength && !m.attributes.afro && !tips.empty();
+  m.median_tip_length = m.length_from_tips ? length_from_tips(m.median_tip_height, l) : m.attributes.length;
 }
 
 void measure_texture(const Strands& s, const std::vector<StrandInfo>& info, AttributeMeasurement& m) {

@@ -32,9 +32,12 @@ struct AttributeMeasurement {
   // length
   float long_arc_length = 0;  // 90th percentile of strand arc length
   float tip_height = 0;       // 10th percentile of the lowest point of side/back-rooted strands (y)
-  // The median of those lowest points and the class it reads as (the length class where the class is not
-  // read from tips: buzz, afro, pixie). A class other than the length's says that the ends spread over
-  // several bands (ragged ends), which the class, read from the longest tenth, does not show.
+  // Whether the class was read from those points (not for buzz cuts, afros, or hair with no side or back
+  // strands); only then do tip_height and the two fields below mean anything.
+  bool length_from_tips = false;
+  // The median of those lowest points and the class it reads as (the length class where it is not read
+  // from tips). A class other than the length's says that the ends spread over several bands (ragged
+  // ends), which the class, read from the longest tenth, does not show.
   float median_tip_height = 0;
   LengthClass median_tip_length = LengthClass::Pixie;
   float afro_size = 0;        // 90th percentile of the tips' distance from the afro ellipsoid's centre

@@ -83,7 +83,7 @@ struct Tally {
       ++length;
       length_hits += allowed(said.length, got.length);
       length_median_hits += allowed(said.length, m.median_tip_length);
-      if (got.length != LengthClass::Buzz && !got.afro) tip_spreads.push_back(m.median_tip_height - m.tip_height);
+      if (m.length_from_tips) tip_spreads.push_back(m.median_tip_height - m.tip_height);
       bool near = false;
       for (LengthClass c : all_length_classes())
         if (allowed(said.length, c) && std::abs(static_cast<int>(c) - static_cast<int>(got.length)) <= 1) near = true;
