@@ -4,16 +4,15 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <exception>
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <memory>
-#include <thread>
 
 #include "haar/core/app.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/parallel_ordered.h"
 #include "haar/core/paths.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
@@ -38,6 +37,7 @@
 #include "haar/render/histogram.h"
 #include "haar/render/image.h"
 #include "haar/render/strand_renderer.h"
+#include "haar/text/captioned_records.h"
 #include "haar/text/captions.h"
 #include "haar/text/tokenizer.h"
 
@@ -113,36 +113,6 @@ Image scalp_preview(const ScalpMap& m) {
   return img;
 }
 
-
-// Runs produce(i) for i < n on `threads` threads in blocks and hands the results to consume(i, result)
-// in index order on the calling thread, so output bytes do not depend on the thread count.
-template <class T, class Produce, class Consume>
-void parallel_ordered(std::size_t n, int threads, Produce produce, Consume consume) {
-  const std::size_t block = static_cast<std::size_t>(std::max(1, threads));
-  std::vector<T> results(block);
-  for (std::size_t start = 0; start < n; start += block) {
-    const std::size_t count = std::min(block, n - start);
-    std::vector<std::exception_ptr> errors(count);
-    std::vector<std::thread> pool;
-    for (std::size_t k = 0; k < count; ++k)
-      pool.emplace_back([&, k] {
-        try {
-          results[k] = produce(start + k);
-        } catch (...) {
-          errors[k] = std::current_exception();
-        }
-      });
-    for (auto& t : pool) t.join();
-    for (std::size_t k = 0; k < count; ++k) {
-      if (errors[k]) std::rethrow_exception(errors[k]);
-      consume(start + k, std::move(results[k]));
-    }
-  }
-}
-
-int thread_count(int requested) {
-  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
 
 // `n` record indices spread evenly over the dataset.
 std::vector<std::size_t> spread_indices(std::size_t size, std::size_t n) {
@@ -428,16 +398,9 @@ int main(int argc, char** argv) {
       };
       Progress progress("synth", static_cast<std::int64_t>(count));
       const std::size_t first = w.size();
-      parallel_ordered<Made>(count, thread_count(common.threads), [&](std::size_t i) {
+      parallel_ordered<Made>(count, worker_threads(common.threads), [&](std::size_t i) {
             Made m;
-            m.rec.kind = RecordKind::Synth;
-            m.rec.generator = gen;
-            m.rec.seed = common.seed;
-            m.rec.item = i;
-            m.rec.attributes = synthesizer.draw_attributes(common.seed, i);
-            m.rec.captions = make_captions(*m.rec.attributes, common.seed, i, captions_n);
-            m.rec.source = "synth:" + std::to_string(common.seed) + "/" + std::to_string(i);
-            m.rec.split = split_for_key(m.rec.source, val_fraction, test_fraction);
+            m.rec = synth_record(synthesizer, gen, common.seed, i, captions_n, val_fraction, test_fraction);
             m.strands = synthesizer.grow(*m.rec.attributes, common.seed, i);
             if (std::binary_search(on_sheet.begin(), on_sheet.end(), i)) m.cell = render_cell(m.strands, h, 320);
             return m;
@@ -485,25 +448,14 @@ int main(int argc, char** argv) {
       const std::int32_t gen = w.add_generator(g);
       using Variants = std::vector<std::pair<DatasetRecord, Strands>>;
       Progress progress("augment", static_cast<std::int64_t>(src.size()));
-      parallel_ordered<Variants>(src.size(), thread_count(common.threads), [&](std::size_t i) {
+      parallel_ordered<Variants>(src.size(), worker_threads(common.threads), [&](std::size_t i) {
             const DatasetRecord& parent = src.record(i);
             const Strands strands = src.strands(i);
             const std::uint64_t seed = derive_seed(common.seed, "augment/record", i);
             Variants vs;
             for (int j = 0; j < variants; ++j) {
               Augmenter::Variant v = augmenter.apply(strands, parent.attributes, seed, static_cast<std::uint64_t>(j));
-              DatasetRecord r;
-              r.kind = RecordKind::Augmented;
-              r.generator = gen;
-              r.parent = static_cast<std::int64_t>(i);
-              r.seed = seed;
-              r.item = static_cast<std::uint64_t>(j);
-              r.attributes = v.attributes;
-              // Unlabelled variants keep their source's captions: nothing says what changed in words.
-              r.captions = v.attributes ? make_captions(*v.attributes, seed, static_cast<std::uint64_t>(j), captions_n) : parent.captions;
-              r.source = "augment:" + std::to_string(i) + "/" + std::to_string(j);
-              r.split = parent.split;  // variants never leak across splits
-              vs.emplace_back(std::move(r), std::move(v.strands));
+              vs.emplace_back(augmented_record(parent, i, gen, seed, static_cast<std::uint64_t>(j), v.attributes, captions_n), std::move(v.strands));
             }
             return vs;
           }, [&](std::size_t, Variants&& vs) {
@@ -564,7 +516,7 @@ int main(int argc, char** argv) {
       const std::vector<std::size_t> idx = spread_indices(d.size(), sheet_n);
       std::vector<Image> cells(idx.size());
       std::vector<std::string> caps;
-      parallel_ordered<Image>(idx.size(), thread_count(common.threads),
+      parallel_ordered<Image>(idx.size(), worker_threads(common.threads),
                               [&](std::size_t k) { return render_cell(d.strands(idx[k]), h, 320); },
                               [&](std::size_t k, Image&& img) {
                                 cells[k] = std::move(img);

@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
   std::string input, prompt, out = "out/edit", model_dir = (data_dir() / "models" / "default").string();
   std::string config_path = (config_dir() / "edit.yaml").string(), alphas, formats = "data,png";
   // Unset flags keep the config's values: the sentinels mean "unset" and are hidden from --help.
-  int steps1 = 0, steps2 = -1, steps = 0;
+  int inversion_steps = 0, finetune_steps = -1, steps = 0;
   double cfg = std::nan("");
   bool no_finetune = false;
   std::int64_t strands = 20000;
@@ -73,8 +73,8 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--config", config_path, "Edit defaults (YAML, `edit:` section)")->capture_default_str();
   app.add_option("--alphas", alphas, "Comma list of interpolation weights (default from the config: 0,0.25,0.5,0.75,1)");
-  app.add_option("--steps1", steps1, "Textual-inversion steps (config default 300)")->check(CLI::PositiveNumber)->default_str("");
-  app.add_option("--steps2", steps2, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber)->default_str("");
+  app.add_option("--inversion-steps", inversion_steps, "Textual-inversion steps (config default 300)")->check(CLI::PositiveNumber)->default_str("");
+  app.add_option("--finetune-steps", finetune_steps, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber)->default_str("");
   app.add_flag("--no-finetune", no_finetune, "Skip stage 2 (fine-tuning)");
   app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000))->default_str("");
   app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)")->default_str("");
@@ -96,8 +96,8 @@ int main(int argc, char** argv) {
     EditOptions o = read_edit_options(root.section("edit", true));
     root.finish();
     if (!alphas.empty()) o.alphas = parse_alphas(alphas);
-    if (steps1) o.steps1 = steps1;
-    if (steps2 >= 0) o.steps2 = steps2;
+    if (inversion_steps) o.inversion_steps = inversion_steps;
+    if (finetune_steps >= 0) o.finetune_steps = finetune_steps;
     if (no_finetune) o.finetune = false;
     if (steps) o.sampling.steps = steps;
     if (!std::isnan(cfg)) o.sampling.cfg_scale = cfg;
@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
     fs::create_directories(out);
     const HeadLandmarks landmarks = head_landmarks(head);
     const HeadSdf sdf = load_or_build_head_sdf(head.mesh);
-    const torch::Tensor x_in = model.config().latents.normalise(in.latents, in.mask);
+    const torch::Tensor x_in = model.config().normalizer.normalise(in.latents, in.mask);
     const torch::Tensor m = in.mask.to(torch::kFloat);
     const auto masked_rms = [&](const torch::Tensor& a, const torch::Tensor& b) {
       return ((a.cpu() - b.cpu()).pow(2) * m).sum().div(m.sum() * a.size(0)).sqrt().item<double>();
@@ -140,17 +140,17 @@ int main(int argc, char** argv) {
     nlohmann::json report;
     report["prompt"] = prompt;
     report["input"] = input;
-    report["finetune"] = o.finetune && o.steps2 > 0;
+    report["finetune"] = o.finetune && o.finetune_steps > 0;
     report["start"] = o.start_from_inversion ? "inversion" : "noise";
     report["sampler"] = to_string(o.sampling.sampler.sampler);
     report["inversion_loss"] = {r.inversion_loss_start, r.inversion_loss_end};
     report["finetune_loss"] = {r.finetune_loss_start, r.finetune_loss_end};
     report["embedding_shift"] = r.embedding_shift;
     report["settings"] = {{"config", config_path},
-                          {"steps1", o.steps1},
-                          {"lr1", o.lr1},
-                          {"steps2", o.finetune ? o.steps2 : 0},
-                          {"lr2", o.lr2},
+                          {"inversion_steps", o.inversion_steps},
+                          {"inversion_lr", o.inversion_lr},
+                          {"finetune_steps", o.finetune ? o.finetune_steps : 0},
+                          {"finetune_lr", o.finetune_lr},
                           {"finetune_ema", o.finetune_ema},
                           {"steps", o.sampling.steps},
                           {"cfg_scale", o.sampling.cfg_scale},

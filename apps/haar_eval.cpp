@@ -43,15 +43,6 @@ int main(int argc, char** argv) {
   app.add_option("--candidates", o.candidates, "Best of N per sample, as haar_sample --candidates (1 = the model alone)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
-  std::string classifier;
-  double classifier_scale = 0;
-  app.add_option("--classifier", classifier, "Attribute classifier for --classifier-scale (default: the model's classifier.safetensors)");
-  app.add_option("--classifier-scale", classifier_scale, "Attribute classifier guidance scale, as haar_sample (0 = off)")->capture_default_str();
-  app.add_option("--texture-guidance", o.sampling.texture.scale,
-                 "Texture guidance: bend the strands decoded from each step's denoised latents toward the curvature of the texture the "
-                 "prompt states, keeping their lengths (about 2x the denoising time; measured in docs/eval/report.md); 0 = off")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--batch", o.sampling.batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
@@ -65,12 +56,10 @@ int main(int argc, char** argv) {
     DiffusionModel model(model_dir, device);
     model.set_precision(precision_from_string(precision));
     o.sampling.cfg_scale = resolve_cfg(*cfg_opt, o.sampling.cfg_scale, model.cfg_scale());
-    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
+    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min()},
                                                       static_cast<bool>(model.net()->prior));
     o.sampling.prior_cfg_scale = prior.scale;
     o.sampling.prior_sigma_min = prior.sigma_min;
-    o.sampling.prior_replaces_cfg = prior.replaces_cfg;
-    o.sampling.guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     run_evaluation(model, dataset, o, out);
     spdlog::info("report {}", (fs::path(out) / "report.md").string());
     return 0;

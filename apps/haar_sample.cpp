@@ -7,11 +7,11 @@
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
-#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
+#include "haar/eval/best_of.h"
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/render/contact_sheet.h"
@@ -53,23 +53,9 @@ int main(int argc, char** argv) {
       ->excludes(strands_opt);
   app.add_option("--upsample", upsample, "nearest | bilinear | mixed")->capture_default_str();
   app.add_option("--candidates", candidates,
-                 "Best of N: draw N samples per output and keep the one whose guide strands measure closest to what the prompt states "
-                 "(length, texture, bangs, parting, volume); N times the denoising time")
+                 "Best of N: keep the sample whose guide strands best match what the prompt states (N× the denoising time)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
-  std::string classifier;
-  double classifier_scale = 0;
-  app.add_option("--classifier", classifier, "Attribute classifier for --classifier-scale (default: the model's classifier.safetensors)");
-  app.add_option("--classifier-scale", classifier_scale,
-                 "Classifier guidance: steer each sample toward the length, texture and bangs its prompt states, by the gradient of a "
-                 "noisy-map attribute classifier (train_classifier); 0 = off")
-      ->capture_default_str();
-  double texture_guidance = 0;
-  app.add_option("--texture-guidance", texture_guidance,
-                 "Texture guidance: bend the strands decoded from each step's denoised latents toward the curvature of the texture the "
-                 "prompt states, keeping their lengths (about 2x the denoising time; measured in docs/eval/report.md); 0 = off")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e6));
   app.add_option("--batch", batch, "Samples denoised together")->capture_default_str()->check(CLI::Range(1, 1024));
   app.add_option("-o,--out", out, "Output directory")->capture_default_str();
   app.add_option("--formats", formats, "Comma list of data, hair, ply, obj, bin, usda, png")->capture_default_str();
@@ -92,8 +78,6 @@ int main(int argc, char** argv) {
     if (sources != 1) throw ConfigError("give exactly one of --prompt/--prompts, --interpolate A B, or --condition FILE");
     if (candidates > 1 && prompts.empty())
       throw ConfigError("--candidates: best-of-N measures samples against a prompt's words; use it with --prompt/--prompts");
-    if ((classifier_scale != 0 || texture_guidance != 0) && prompts.empty())
-      throw ConfigError("--classifier-scale/--texture-guidance: guidance steers toward a prompt's words; use it with --prompt/--prompts");
 
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
@@ -104,7 +88,7 @@ int main(int argc, char** argv) {
     const ScalpMap guides = guide_scalp(head, P);
     const std::unique_ptr<HeadSdf> sdf = no_collide ? nullptr : std::make_unique<HeadSdf>(load_or_build_head_sdf(head.mesh));
 
-    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min(), model.prior_replaces_cfg()},
+    const PriorSampling prior = resolve_prior_options(prior_flags, {model.prior_cfg_scale(), model.prior_sigma_min()},
                                                       static_cast<bool>(model.net()->prior));
     // One row per output: its condition, its label and its noise stream.
     TextCondition cond;
@@ -144,7 +128,6 @@ int main(int argc, char** argv) {
     }
 
     // Everything that can fail cheaply fails before the sampling work.
-    const AttributeGuidance guidance = attribute_guidance(model.dir(), classifier, classifier_scale, model.config().latents, device);
     fs::create_directories(out);
     const ScalpMap target =
         strands > 0 || resolution
@@ -155,18 +138,16 @@ int main(int argc, char** argv) {
     g.cfg_scale = cfg;
     g.prior_cfg_scale = prior.scale;
     g.prior_sigma_min = prior.sigma_min;
-    g.prior_replaces_cfg = prior.replaces_cfg;
     g.seed = common.seed;
     g.sampler = so;
     g.batch = batch;
-    g.guidance = guidance;
-    g.texture.scale = texture_guidance;
     std::int64_t draws = 0;
-    for (const auto& l : labels) draws += candidates_for(l, candidates);
+    for (const auto& l : labels) draws += candidates > 1 ? candidates_for(l, candidates) : 1;
     Progress bar("denoise", draws * evaluations_per_sample(so.sampler, steps));
-    std::vector<int> chosen;
-    const torch::Tensor z = sample_best_of(
-        model, cond, labels, noise_ids, g, candidates, head, guides, [&](std::int64_t done, std::int64_t) { bar.set(done); }, &chosen);
+    const auto on_progress = [&](std::int64_t done, std::int64_t) { bar.set(done); };
+    std::vector<int> chosen(labels.size(), 0);
+    const torch::Tensor z = candidates > 1 ? sample_best_of(model, cond, labels, noise_ids, g, candidates, head, guides, on_progress, &chosen)
+                                           : sample_latents(*model.net(), cond, noise_ids, g, on_progress);
     bar.done();
 
     std::vector<Image> cells;
@@ -179,12 +160,9 @@ int main(int argc, char** argv) {
                                                {{"prompt", labels[static_cast<std::size_t>(i)]},
                                                 {"seed", std::to_string(common.seed)},
                                                 {"cfg", fmt::format("{}", g.cfg_scale)},
-                                                {"prior_cfg", g.prior_cfg_scale ? fmt::format("{}", *g.prior_cfg_scale) : "cfg"},
+                                                {"prior_cfg", g.prior_cfg_scale ? fmt::format("{}", *g.prior_cfg_scale) : "none"},
                                                 {"prior_sigma_min", fmt::format("{}", g.prior_sigma_min)},
-                                                {"prior_shift", g.prior_replaces_cfg ? "replace" : "add"},
-                                                {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])},
-                                                {"classifier_scale", fmt::format("{}", g.guidance.scale)},
-                                                {"texture_guidance", fmt::format("{}", g.texture.scale)}});
+                                                {"candidate", std::to_string(chosen[static_cast<std::size_t>(i)])}});
       if (!sheet.empty()) {
         RenderOptions ro = preview_render_options(384);
         ro.view = View::ThreeQuarter;

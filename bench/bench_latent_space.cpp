@@ -8,13 +8,11 @@
 //     and with the null or another hairstyle's caption (how much the prompt informs the denoiser); and
 //     per texture class, against the best Gaussian denoiser that knows the class;
 //  5. SDEdit from the references at rising σ_start: from which noise level on the texture is lost;
-//  6. what knowing the texture or length class is worth to the ideal per-texel Gaussian-mixture
-//     denoiser at each σ (the training signal a prompt naming it can give; --class-worth-only);
-//  7. with --texel-mlp: per-texel MLP denoisers, trained here on the references' texels, against the
+//  6. with --texel-mlp: per-texel MLP denoisers, trained here on the references' texels, against the
 //     per-texel Gaussian one: how much noise a model of single strands can remove at small σ, and how
-//     references noised to σ and brought back by it decode;
-//  8. with --texel-conditional: such MLPs told each texel's position, length and texture class: what the
-//     texture class is worth to a denoiser that is not Gaussian, and whether per-texel generation follows it;
+//     references noised to σ and brought back by it decode (the measurement behind unet.texel_mlp_width);
+//  7. with --class-means: the model's high-σ predictions for captions naming one attribute against the
+//     data's class means (the measurement behind model.prior);
 // and, as ceilings for haar_eval's faithfulness: the attributes measured on the reference guide maps
 // themselves, the share of per-texel variance that position, texture and length explain, and how a
 // per-texel Gaussian surrogate of each texture class decodes.
@@ -39,7 +37,8 @@
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/generate.h"
-#include "haar/diffusion/scalings.h"
+#include "haar/diffusion/edm.h"
+#include "haar/diffusion/sampling.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_config.h"
 #include "haar/models/latent_map.h"
@@ -76,73 +75,6 @@ torch::Tensor subspace_noise(const Spectrum& s, int from, int to, int P, double 
   return (torch::randn({P * P, to - from}).mm(basis.t()) * (gain * rms)).t().reshape({C, P, P});
 }
 
-// What knowing one attribute's class (what a perfect prompt tells) is worth to the ideal denoiser, when
-// each class is a per-texel Gaussian: texel p of a class-k map ~ N(mu_k(p), Sigma_k). Without the class the
-// ideal denoiser is the mixture's: D = sum_k w_k(y) D_k(y), w_k = p(k | noisy map y), D_k the class's
-// Wiener filter mu_k + Sigma_k (Sigma_k + sigma^2 I)^-1 (y - mu_k). Its excess error over D_{true k}, relative
-// to its own, is the training signal a denoiser gets for using the prompt for that attribute at each sigma.
-// Statistics come from the even rows and the error from the odd ones, so class means are not fitted to
-// the maps they are scored on.
-void print_class_worth(const torch::Tensor& texels, const std::vector<std::int64_t>& key, const char* name, std::uint64_t seed) {
-  std::map<std::int64_t, std::vector<std::int64_t>> fit, eval;
-  for (std::size_t r = 0; r < key.size(); ++r)
-    if (key[r] >= 0) (r % 2 == 0 ? fit : eval)[key[r]].push_back(static_cast<std::int64_t>(r));
-  struct Class {
-    torch::Tensor mean, lambda, vectors;  // [M, C], [C], [C, C]
-    double log_prior = 0;
-  };
-  std::vector<Class> classes;
-  std::vector<std::int64_t> rows, truth;  // evaluated maps and the index of their class in `classes`
-  std::size_t fitted = 0;
-  for (const auto& [k, idx] : fit)
-    if (idx.size() >= 8) fitted += idx.size();
-  for (const auto& [k, idx] : fit) {
-    if (idx.size() < 8) continue;
-    const torch::Tensor g = texels.index_select(0, torch::tensor(idx, torch::kLong));
-    Class c;
-    c.mean = g.mean(0);
-    const Spectrum sp = principal((g - c.mean).reshape({-1, g.size(2)}));
-    c.lambda = sp.values.clamp_min(0);
-    c.vectors = sp.vectors;
-    c.log_prior = std::log(static_cast<double>(idx.size()) / static_cast<double>(fitted));
-    for (std::int64_t r : eval[k]) {
-      rows.push_back(r);
-      truth.push_back(static_cast<std::int64_t>(classes.size()));
-    }
-    classes.push_back(c);
-  }
-  if (classes.size() < 2 || rows.empty()) {
-    std::printf("\n%s: fewer than two classes with 8 maps, skipped\n", name);
-    return;
-  }
-  const torch::Tensor x0 = texels.index_select(0, torch::tensor(rows, torch::kLong));  // [N, M, C]
-  const torch::Tensor t = torch::tensor(truth, torch::kLong);
-  std::printf("\nworth of knowing the %s class to the ideal per-texel Gaussian-mixture denoiser (%zu classes, %zu fit / %zu scored maps)\n", name,
-              classes.size(), fitted, rows.size());
-  std::printf("%8s %14s %14s %14s %12s\n", "sigma", "p(true | map)", "err known", "err unknown", "worth");
-  torch::manual_seed(seed);
-  for (double sigma : {0.1, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 80.0}) {
-    const torch::Tensor y = x0 + sigma * torch::randn_like(x0);
-    // Two passes over the classes, so only one class's [N, M, C] Wiener estimate is held at a time.
-    std::vector<torch::Tensor> logp;
-    for (const Class& c : classes) {
-      const torch::Tensor var = c.lambda + sigma * sigma;
-      logp.push_back(-0.5 * ((y - c.mean).matmul(c.vectors).pow(2) / var + var.log()).sum({1, 2}) + c.log_prior);
-    }
-    const torch::Tensor w = torch::softmax(torch::stack(logp, 1), 1);  // [N, K]
-    torch::Tensor mix = torch::zeros_like(y), known = torch::zeros_like(y);
-    for (std::size_t k = 0; k < classes.size(); ++k) {
-      const Class& c = classes[k];
-      const torch::Tensor d = c.mean + ((y - c.mean).matmul(c.vectors) * (c.lambda / (c.lambda + sigma * sigma))).matmul(c.vectors.t());
-      mix += w.select(1, static_cast<std::int64_t>(k)).view({-1, 1, 1}) * d;
-      known += (t == static_cast<std::int64_t>(k)).to(d.scalar_type()).view({-1, 1, 1}) * d;
-    }
-    const double e_known = (known - x0).pow(2).mean().item<double>(), e_mix = (mix - x0).pow(2).mean().item<double>();
-    std::printf("%8.1f %14.3f %14.4f %14.4f %11.2f%%\n", sigma, w.index({torch::arange(w.size(0)), t}).mean().item<double>(), std::sqrt(e_known),
-                std::sqrt(e_mix), 100.0 * (1.0 - e_known / e_mix));
-  }
-}
-
 // A denoiser of single texels with EDM's preconditioning: D = c_skip·y + c_out·F(c_in·y, σ, c), where c
 // ([N, cond], optional) is what it is told about each texel besides its latent (position, classes).
 struct TexelDenoiserImpl : torch::nn::Module {
@@ -159,10 +91,10 @@ struct TexelDenoiserImpl : torch::nn::Module {
   }
   // y [N, C], sigma [N], cond [N, K] or undefined
   torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma, const torch::Tensor& cond = {}) {
-    const EdmScalings k = edm_scalings(sigma.unsqueeze(1), sigma_data);
-    std::vector<torch::Tensor> in = {k.in * y, texel_sigma_features(sigma)};
+    const torch::Tensor s = sigma.unsqueeze(1);
+    std::vector<torch::Tensor> in = {edm::c_in(s, sigma_data) * y, texel_sigma_features(sigma)};
     if (cond.defined()) in.push_back(cond);
-    return k.skip * y + k.out * net->forward(torch::cat(in, 1));
+    return edm::c_skip(s, sigma_data) * y + edm::c_out(s, sigma_data) * net->forward(torch::cat(in, 1));
   }
 };
 TORCH_MODULE(TexelDenoiser);
@@ -186,7 +118,7 @@ TexelDenoiser train_texel_denoiser(const torch::Tensor& train, const torch::Tens
     const torch::Tensor rows = torch::randint(train.size(0), {kBatch}, torch::kLong);
     const torch::Tensor x0 = train.index_select(0, rows);
     const torch::Tensor sigma = (torch::rand({kBatch}) * std::log(kHi / kLo) + std::log(kLo)).exp();
-    const torch::Tensor c_out = edm_scalings(sigma.unsqueeze(1), kTexelSigmaData).out;
+    const torch::Tensor c_out = edm::c_out(sigma.unsqueeze(1), kTexelSigmaData);
     const torch::Tensor c = cond.defined() ? cond.index_select(0, rows) : torch::Tensor();
     const torch::Tensor loss = ((d->forward(x0 + sigma.unsqueeze(1) * torch::randn_like(x0), sigma, c) - x0) / c_out).pow(2).mean();
     opt.zero_grad();
@@ -199,14 +131,15 @@ TexelDenoiser train_texel_denoiser(const torch::Tensor& train, const torch::Tens
   return d;
 }
 
-// Euler steps of a TexelDenoiser from y at σ_start down to 0 (geometric σ to 0.002, then 0).
-torch::Tensor euler_texels(TexelDenoiser& d, torch::Tensor y, double sigma_start, int steps, const torch::Tensor& cond = {}) {
-  for (int i = 0; i < steps; ++i) {
-    const double s = sigma_start * std::pow(0.002 / sigma_start, i / (steps - 1.0)),
-                 next = i + 1 < steps ? sigma_start * std::pow(0.002 / sigma_start, (i + 1) / (steps - 1.0)) : 0.0;
-    y = y + (next - s) * (y - d->forward(y, torch::full({y.size(0)}, s), cond)) / s;
-  }
-  return y;
+// Euler steps (sampling.h) of a TexelDenoiser from y at σ_start down to 0: geometric σ to 0.002, then 0.
+torch::Tensor euler_texels(TexelDenoiser& d, const torch::Tensor& y, double sigma_start, int steps) {
+  std::vector<double> sigmas;
+  for (int i = 0; i < steps; ++i) sigmas.push_back(sigma_start * std::pow(0.002 / sigma_start, i / (steps - 1.0)));
+  sigmas.push_back(0.0);
+  SamplerOptions euler;
+  euler.sampler = Sampler::Euler;
+  const DenoiseFn denoise = [&d](const torch::Tensor& x, double sigma) { return d->forward(x, torch::full({x.size(0)}, sigma)); };
+  return sample(denoise, y, sigmas, {}, euler);
 }
 
 // Median of each group's values (NaN for an empty group).
@@ -289,144 +222,6 @@ void print_texel_mlp(const torch::Tensor& X, const torch::Tensor& mask, const st
       std::printf("\n");
     }
   }
-}
-
-// What a per-texel denoiser gains from being told the texel's position, its hairstyle's length class and
-// its texture class (one-hot), trained as print_texel_mlp's: the RMS error of D per σ for each added
-// input, the worth of the texture class (1 − e²(with) / e²(without)), and per-texel generation from
-// σ = 10 (every texel independently, 24 Euler steps) for held-out references' positions and lengths with
-// each of the four textures requested: which texture the decoded guides measure.
-void print_texel_conditional(const torch::Tensor& X, const torch::Tensor& mask, const std::vector<std::optional<HairAttributes>>& labels,
-                             const std::function<AttributeMeasurement(const torch::Tensor&)>& measure, int width, int steps, std::uint64_t seed) {
-  const std::int64_t N = X.size(0), C = X.size(1), P = X.size(2), M = mask.sum().item<std::int64_t>();
-  const auto texels = [&](const torch::Tensor& z) { return z.permute({0, 2, 3, 1}).index({Slice(), mask}).reshape({-1, C}); };
-  const torch::Tensor train = texels(X.slice(0, 0, N, 2)), held = texels(X.slice(0, 1, N, 2));
-  // Position: octave sines and cosines of the texel centre's u and v in [−1, 1], over the whole grid.
-  const torch::Tensor centre = (torch::arange(P, torch::kFloat) + 0.5) / P * 2 - 1;
-  std::vector<torch::Tensor> pf;
-  for (int f = 0; f < 4; ++f)
-    for (const torch::Tensor& c : {centre.view({P, 1}).expand({P, P}), centre.view({1, P}).expand({P, P})}) {
-      pf.push_back((c * (M_PI * std::pow(2.0, f))).sin());
-      pf.push_back((c * (M_PI * std::pow(2.0, f))).cos());
-    }
-  const torch::Tensor pos_grid = torch::stack(pf, -1).reshape({P * P, -1});  // [P·P, 16]
-  const torch::Tensor pos = pos_grid.index({mask.flatten()});                // [M, 16], texels(…)'s order
-  constexpr std::int64_t kLengths = 8, kTextures = 4;
-  const auto classes = [&](std::int64_t length, std::int64_t texture) {
-    torch::Tensor c = torch::zeros({kLengths + kTextures});
-    if (length >= 0) c[length] = 1;
-    if (texture >= 0) c[kLengths + texture] = 1;
-    return c;
-  };
-  std::vector<torch::Tensor> per_map;
-  for (const auto& a : labels)
-    per_map.push_back(a ? classes(static_cast<std::int64_t>(a->length), static_cast<std::int64_t>(a->texture))
-                        : torch::zeros({kLengths + kTextures}));
-  const torch::Tensor cls = torch::stack(per_map);  // [N, 12]
-  // Per texel of the given maps (texels(…)'s order): [position | its map's classes].
-  const auto told = [&](const torch::Tensor& map_classes) {
-    return torch::cat({pos.repeat({map_classes.size(0), 1}), map_classes.repeat_interleave(M, 0)}, 1);
-  };
-  const torch::Tensor full = told(cls.slice(0, 0, N, 2));
-  struct Variant {
-    const char* name;
-    std::int64_t columns;  // the first columns of [position 16 | length 8 | texture 4]
-  };
-  const std::vector<Variant> variants = {{"position", 16}, {"+length", 16 + kLengths}, {"+texture", 16 + kLengths + kTextures}};
-  std::vector<TexelDenoiser> nets;
-  for (const Variant& v : variants) {
-    nets.push_back(train_texel_denoiser(train, full.slice(1, 0, v.columns).contiguous(), width, steps, seed, std::string("texel mlp ") + v.name));
-  }
-  torch::NoGradGuard no_grad;
-  torch::manual_seed(seed + 1);
-  const std::int64_t n = std::min<std::int64_t>(held.size(0), 200000);
-  const torch::Tensor x0 = held.slice(0, 0, n), noise = torch::randn_like(x0);
-  const torch::Tensor held_cond = told(cls.slice(0, 1, N, 2)).slice(0, 0, n);
-  std::printf("\nper-texel denoisers (width %d, %d steps) told more about each texel, on %lld held-out texels: RMS error of D\n", width, steps,
-              static_cast<long long>(n));
-  std::printf("%8s", "sigma");
-  for (const Variant& v : variants) std::printf(" %10s", v.name);
-  std::printf(" %15s\n", "texture worth");
-  for (double sigma : {0.1, 0.5, 1.0, 2.0, 4.0, 8.0}) {
-    const torch::Tensor y = x0 + sigma * noise;
-    std::vector<double> e;
-    for (std::size_t i = 0; i < nets.size(); ++i)
-      e.push_back((nets[i]->forward(y, torch::full({n}, sigma), held_cond.slice(1, 0, variants[i].columns)) - x0).pow(2).mean().item<double>());
-    std::printf("%8.1f", sigma);
-    for (double v : e) std::printf(" %10.4f", std::sqrt(v));
-    std::printf(" %14.2f%%\n", 100.0 * (1.0 - e[2] / e[1]));
-  }
-  // Held-out references, four per texture class: their lengths, each texture requested.
-  const std::vector<std::int64_t> rows = held_out_per_texture(labels);
-  const torch::Tensor m = mask.to(torch::kFloat);
-  const auto generate = [&](TexelDenoiser& d, const torch::Tensor& cond, std::uint64_t s) {
-    torch::manual_seed(s);
-    const torch::Tensor y = euler_texels(d, 10.0 * torch::randn({P * P, C}), 10.0, 24, cond);
-    return y.reshape({P, P, C}).permute({2, 0, 1}) * m;
-  };
-  std::printf(
-      "\nper-texel generation from sigma 10 for %zu held-out references' positions and lengths: textures measured (straight / wavy / "
-      "curly / kinky), length class kept, median curvature (1/m)\n",
-      rows.size());
-  std::printf("%-10s %-10s %17s %7s %10s\n", "model", "requested", "measured", "length", "curvature");
-  for (int want = -1; want < kTextures; ++want) {
-    const bool told = want >= 0;
-    int counts[4] = {0, 0, 0, 0}, length_kept = 0;
-    std::vector<float> curvature;
-    for (std::int64_t r : rows) {
-      const HairAttributes& ref = *labels[static_cast<std::size_t>(r)];
-      const torch::Tensor c = torch::cat({pos_grid, classes(static_cast<std::int64_t>(ref.length), told ? want : -1).expand({P * P, -1})}, 1);
-      const torch::Tensor z = generate(nets[told ? 2 : 1], c.slice(1, 0, variants[told ? 2 : 1].columns), seed + 3 + static_cast<std::uint64_t>(r));
-      const AttributeMeasurement a = measure(z);
-      ++counts[static_cast<int>(a.attributes.texture)];
-      length_kept += a.attributes.length == ref.length;
-      curvature.push_back(a.curvature);
-    }
-    std::sort(curvature.begin(), curvature.end());
-    std::printf("%-10s %-10s %5d/%d/%d/%d %9d/%zu %10.1f\n", told ? "+texture" : "+length",
-                told ? to_string(static_cast<Texture>(want)).c_str() : "-", counts[0], counts[1], counts[2], counts[3], length_kept, rows.size(),
-                curvature[curvature.size() / 2]);
-  }
-}
-
-// Cosines between prompts of one part of their conditions: of the mean tokens, and, with per_token, for
-// prompts of equal token count, the least cosine over token positions.
-void print_cosines(const std::vector<std::string>& prompts, const torch::Tensor& context, const torch::Tensor& mask, const char* what,
-                   bool per_token_too) {
-  namespace F = torch::nn::functional;
-  const torch::Tensor mean = F::normalize(pooled_context(context, mask), F::NormalizeFuncOptions().dim(1));
-  const torch::Tensor sim = mean.mm(mean.t()).cpu();
-  const torch::Tensor tokens = F::normalize(context.to(torch::kFloat), F::NormalizeFuncOptions().dim(2)).cpu();
-  const torch::Tensor count = mask.sum(1).cpu();
-  const auto n = static_cast<std::int64_t>(prompts.size());
-  for (const bool per_token : {false, true}) {
-    if (per_token && !per_token_too) break;
-    std::printf(per_token ? "\n%s: least cosine over token positions (equal token counts only)\n" : "\n%s: cosine of the mean tokens\n", what);
-    for (std::int64_t a = 0; a < n; ++a) {
-      std::printf("%-44s", prompts[static_cast<std::size_t>(a)].c_str());
-      const std::int64_t L = count[a].item<std::int64_t>();
-      for (std::int64_t b = 0; b < n; ++b) {
-        if (!per_token)
-          std::printf(" %7.3f", sim[a][b].item<double>());
-        else if (L != count[b].item<std::int64_t>())
-          std::printf(" %7s", "-");
-        else
-          std::printf(" %7.3f", (tokens[a].slice(0, 0, L) * tokens[b].slice(0, 0, L)).sum(1).min().item<double>());
-      }
-      std::printf("\n");
-    }
-  }
-}
-
-// How alike the model's text encoder makes prompts: its tokens' mean (what the per-texel MLP's texel_text
-// and label_emb see) and per position (what cross-attention could still tell apart), then the mean of the
-// word channels that unet.texel_mlp_words adds.
-void print_prompt_cosines(DiffusionModel& model, const std::vector<std::string>& prompts) {
-  torch::NoGradGuard no_grad;
-  const TextCondition c = model.encode(prompts);
-  const UNetOptions& u = model.config().unet;
-  print_cosines(prompts, c.context.narrow(2, 0, u.context_dim), c.mask, "text tokens", true);
-  if (u.texel_mlp_words > 0) print_cosines(prompts, c.context.narrow(2, u.context_dim, u.texel_mlp_words), c.mask, "word channels", false);
 }
 
 // The first caption that mentions the bangs (as the caption parser reads it), so that the re-sampling
@@ -554,15 +349,6 @@ int main(int argc, char** argv) {
   app.add_option("--cfg", cfg, "Guidance scale of the model samples")->capture_default_str();
   bool resample_only = false;
   app.add_flag("--resample-only", resample_only, "After the principal spectrum, run only the last section (re-sampling noised references)");
-  bool class_worth_only = false;
-  CLI::Option* class_worth_opt = app.add_flag(
-      "--class-worth-only", class_worth_only,
-      "After the principal spectrum, run only the worth of knowing the texture / length / bangs class to the ideal Gaussian-mixture denoiser");
-  bool scale_metric = false;
-  app.add_flag("--scale-metric", scale_metric,
-               "With --class-worth-only: measure in the reference's one-scale normalisation (the model's latents.scale) instead of "
-               "the model's own, to see how the loss's metric weighs each attribute")
-      ->needs(class_worth_opt);
   bool texel_mlp = false;
   std::vector<int> texel_widths = {128, 512};
   int texel_steps = 3000;
@@ -572,10 +358,6 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 65536))
       ->capture_default_str();
   app.add_option("--texel-steps", texel_steps, "Their training steps (4096 texels each)")->check(CLI::Range(1, 10000000))->capture_default_str();
-  bool texel_conditional = false;
-  app.add_flag("--texel-conditional", texel_conditional,
-               "After the principal spectrum, run only per-texel MLPs told the texel's position, length and texture class (width: the last "
-               "of --texel-widths): what the texture class is worth to them, and whether per-texel generation follows it");
   std::string class_means;
   app.add_option("--class-means", class_means,
                  "After the principal spectrum, run only the comparison of the model's high-σ predictions for captions naming one "
@@ -585,28 +367,18 @@ int main(int argc, char** argv) {
   app.add_flag("--jitter", jitter,
                "Take each reference's guide strands at random places in their cells, as training does (seeded by --seed), instead of "
                "the first strand of each cell");
-  std::vector<std::string> cosine_prompts;
-  app.add_option("--prompt-cosines", cosine_prompts,
-                 "Only print how alike the text encoder makes these prompts, each against each, and exit: the cosine of their mean "
-                 "text tokens (what the texel MLP and label_emb see) and the least cosine over token positions (what cross-attention sees)");
   return run_app(app, argc, argv, [&] {
     apply_common_options(common);
     keep_freed_memory();
     const torch::Device device(device_name(select_device(common.device)));
     DiffusionModel model(model_dir, device);
-    if (!cosine_prompts.empty()) {
-      print_prompt_cosines(model, cosine_prompts);
-      return 0;
-    }
     const Dataset ds(data);
     const LatentStore store(latents.empty() ? latent_store_path(data) : std::filesystem::path(latents));
     const Head head = load_configured_head(HeadConfig{});
     const HeadLandmarks landmarks = head_landmarks(head);
     const int P = model.config().guide_resolution, k = store.T() / P;
     const ScalpMap guides = guide_scalp(head, P);
-    if (scale_metric && model.config().latent_scale <= 0) throw ConfigError(model_dir + "/model.yaml records no latents.scale for --scale-metric");
-    const LatentNormalizer norm =
-        scale_metric ? LatentNormalizer::scale(model.config().latents.channels(), model.config().latent_scale) : model.config().latents;
+    const LatentNormalizer& norm = model.config().normalizer;
     const torch::Tensor mask = store.map(0).mask.slice(0, 0, store.T(), k).slice(1, 0, store.T(), k);
 
     std::vector<torch::Tensor> maps;
@@ -661,10 +433,6 @@ int main(int argc, char** argv) {
       Strands st = decode_latent_map(*model.vae(), guides, guide_latent_map(z, norm, guides), device);
       return measure_hair(st, head, landmarks);
     };
-    if (texel_conditional) {
-      print_texel_conditional(X, mask, labels, measure, texel_widths.back(), texel_steps, common.seed);
-      return 0;
-    }
     if (!class_means.empty()) {
       print_class_means(model, class_means, X, mask, labels, measure, cfg, common.seed);
       return 0;
@@ -672,14 +440,6 @@ int main(int argc, char** argv) {
     if (texel_mlp) {
       print_texel_mlp(X, mask, labels, measure, texel_widths, texel_steps, common.seed);
       return 0;
-    }
-    if (!resample_only) {
-      const torch::Tensor per_map = X.permute({0, 2, 3, 1}).index({Slice(), mask});  // [N, M, C]
-      print_class_worth(per_map, tex, "texture", common.seed);
-      print_class_worth(per_map, len, "length", common.seed);
-      print_class_worth(per_map, both, "texture and length", common.seed);
-      print_class_worth(per_map, bangs, "bangs", common.seed);
-      if (class_worth_only) return 0;
     }
     GenerateOptions g;
     g.steps = steps;

@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
       const torch::Tensor z = sample_latents(*model.net(), c, {0}, g);
       const double t_denoise = since(t1);
       t1 = Clock::now();
-      const LatentMap map = guide_latent_map(z[0], model.config().latents, guides);
+      const LatentMap map = guide_latent_map(z[0], model.config().normalizer, guides);
       const Strands guide_strands = decode_latent_map(*model.vae(), guides, map, device);
       const double t_guides = since(t1);
       t1 = Clock::now();
@@ -207,11 +207,11 @@ int main(int argc, char** argv) {
                           {"walk_s", r.seconds[2]},
                           {"states_s", e_states},
                           {"total_s", e_total},
-                          {"steps1", eo.steps1},
-                          {"steps2", eo.finetune ? eo.steps2 : 0},
+                          {"inversion_steps", eo.inversion_steps},
+                          {"finetune_steps", eo.finetune ? eo.finetune_steps : 0},
                           {"states", r.latents.size()}};
         rows.push_back({fmt::format("haar_edit, configs/edit.yaml ({} inversion + {} fine-tuning steps, {} states of {}k strands; excl. model load)",
-                                    eo.steps1, eo.finetune ? eo.steps2 : 0, r.latents.size(), kEditStrands / 1000),
+                                    eo.inversion_steps, eo.finetune ? eo.finetune_steps : 0, r.latents.size(), kEditStrands / 1000),
                         e_total});
         rows.push_back({"  · textual inversion", r.seconds[0]});
         rows.push_back({"  · fine-tuning a copy of the denoiser", r.seconds[1]});

@@ -13,6 +13,7 @@
 #include "haar/core/config.h"
 #include "haar/core/paths.h"
 #include "haar/core/runtime.h"
+#include "haar/diffusion/edm.h"
 #include "haar/models/module_state.h"
 #include "haar/models/unet.h"
 #include "op_profile.h"
@@ -38,7 +39,7 @@ int main(int argc, char** argv) {
     const torch::Device device(device_name(select_device(common.device)));
     // Errors of the raw network output F and of the denoised D = c_skip·x + c_out·F (EDM, σ = 1, σ_d = 0.5),
     // what a sampling step consumes.
-    const double sd = 0.5, c_skip = sd * sd / (1 + sd * sd), c_out = sd / std::sqrt(1 + sd * sd);
+    const double c_skip = edm::c_skip(1.0, 0.5), c_out = edm::c_out(1.0, 0.5);
     // "weights only": fp32 arithmetic with the bf16-rounded weights, the part of the error that no
     // fp32 accumulation or fp32 residual stream can remove.
     std::printf("%-8s %6s %12s %12s %8s %12s %12s %14s\n", "config", "batch", "fp32", "bf16", "speedup", "F rel err", "D rel err", "weights only");

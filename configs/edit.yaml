@@ -1,10 +1,10 @@
 # haar_edit defaults (Imagic-style editing; haar-python-reference §7.2). Flags override them.
 # Every key: docs/config.md#edit
 edit:
-  steps1: 300           # stage 1, textual inversion (Adam); the reference: 1500 at lr 1e-3
-  lr1: 5.0e-2           # at 1e-3 the embedding moves too little for α to matter (docs/eval/report.md#editing)
-  steps2: 600           # stage 2, fine-tuning a copy of the denoiser (AdamW); 0 = skip
-  lr2: 1.0e-4
+  inversion_steps: 300  # stage 1, textual inversion (Adam); the reference: 1500 at lr 1e-3
+  inversion_lr: 5.0e-2  # at 1e-3 the embedding moves too little for α to matter (docs/eval/report.md#editing)
+  finetune_steps: 600   # stage 2, fine-tuning a copy of the denoiser (AdamW); 0 = skip
+  finetune_lr: 1.0e-4
   finetune: true
   beta1: 0.95           # AdamW of stage 2
   beta2: 0.999

@@ -3,10 +3,10 @@
 # (the default) is tuned for the cpu model; the two are compared in docs/eval/report.md#editing.
 # Every key: docs/config.md#edit
 edit:
-  steps1: 1500
-  lr1: 1.0e-3
-  steps2: 600
-  lr2: 1.0e-4
+  inversion_steps: 1500
+  inversion_lr: 1.0e-3
+  finetune_steps: 600
+  finetune_lr: 1.0e-4
   finetune: true
   beta1: 0.95
   beta2: 0.999

@@ -5,10 +5,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install_deps.sh
-scripts/build.sh >/dev/null
+# The build's own progress ([done/total] per file) stays visible: a first build takes ~15 minutes on 2 cores,
+# a rebuild seconds.
+echo "demo: building haar into ${HAAR_BUILD_DIR:-build}/ (first build: about 15 minutes on 2 cores)"
+scripts/build.sh
 OUT=${HAAR_OUT:-out/demo}
 PROMPT=${1:-long wavy hair with curtain bangs}
-build/haar_sample --prompt "$PROMPT" --seed "${HAAR_SEED:-1}" --strands "${HAAR_STRANDS:-100000}" -o "$OUT" \
+"${HAAR_BUILD_DIR:-build}/haar_sample" --prompt "$PROMPT" --seed "${HAAR_SEED:-1}" --strands "${HAAR_STRANDS:-100000}" -o "$OUT" \
   --formats data,ply,usda,png --log-level warn
 echo
 echo "haar: \"$PROMPT\""

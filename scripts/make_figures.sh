@@ -6,6 +6,11 @@
 #   docs/eval/edit*.json              that edit's measurements: with and without fine-tuning, and from noise
 #   docs/eval/                        haar_eval report                                             ~7 min
 #   docs/benchmarks.json, out/bench/  bench_pipeline (a default haar_edit included) and bench_unet  ~9 min
+# haar_eval -o docs/eval writes report.json, lengths.png, curvature.png and samples.png, and replaces only its own
+# section of the curated docs/eval/report.md (between the haar_eval:begin/end comments).
+# The other figures of docs/images/ are not made here: synth_sheet.png is scripts/make_dataset.sh's
+# out/data/synth_sheet.png; prompts_texture.png, bangs_samples.png and vae_roundtrip.png were made by hand
+# (docs/eval/report.md says how).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${HAAR_MODEL:-data/models/default}

@@ -14,3 +14,5 @@ haar_reuse_pch(haar_tests)
 # --warn NoTests: a CTest entry whose name matches no test case fails instead of passing with nothing run
 # (CMake splits names at ";", so test names must not contain one).
 catch_discover_tests(haar_tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} EXTRA_ARGS --warn NoTests)
+# Every haar/ folder includes only the folders below it (docs/architecture.md).
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.cmake)

@@ -231,22 +231,16 @@ TEST_CASE("exception types map to documented exit codes", "[core][app]") {
 }
 
 TEST_CASE("prior flags: the model's sampling values where not given, refused for a model without a prior mean", "[core][app]") {
-  const auto resolve = [](const std::string& args, std::optional<double> model_scale, double model_sigma_min, bool has_prior,
-                          bool model_replaces = false) {
+  const auto resolve = [](const std::string& args, std::optional<double> model_scale, double model_sigma_min, bool has_prior) {
     CLI::App app;
     PriorFlags f;
     add_prior_options(app, f);
     app.parse(args, false);
-    return resolve_prior_options(f, {model_scale, model_sigma_min, model_replaces}, has_prior);
+    return resolve_prior_options(f, {model_scale, model_sigma_min}, has_prior);
   };
-  const PriorSampling from_model = resolve("", 1.5, 3.0, true, true);
+  const PriorSampling from_model = resolve("", 1.5, 3.0, true);
   CHECK(from_model.scale == 1.5);
   CHECK(from_model.sigma_min == 3.0);
-  CHECK(from_model.replaces_cfg);
-  CHECK(!resolve("--prior-shift add", 1.5, 3.0, true, true).replaces_cfg);
-  CHECK(resolve("--prior-shift replace", 1.5, 3.0, true).replaces_cfg);
-  CHECK_THROWS_AS(resolve("--prior-shift swap", 1.5, 3.0, true), CLI::ValidationError);
-  CHECK_THROWS_WITH(resolve("--prior-shift replace", std::nullopt, 0.0, false), Catch::Contains("--prior-shift"));
   const PriorSampling none = resolve("", std::nullopt, 0.0, false);
   CHECK(!none.scale);
   CHECK(none.sigma_min == 0.0);

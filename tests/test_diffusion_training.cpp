@@ -15,7 +15,6 @@
 #include "haar/core/safetensors.h"
 #include "haar/data/attributes.h"
 #include "haar/data/latent_store.h"
-#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edit.h"
 #include "haar/diffusion/edm.h"
@@ -23,12 +22,12 @@
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/eval/attributes.h"
+#include "haar/eval/best_of.h"
 #include "haar/eval/evaluation.h"
 #include "haar/geometry/landmarks.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
-#include "haar/train/classifier_training.h"
 #include "haar/train/diffusion_training.h"
 #include "test_util.h"
 #include "tiny_dataset.h"
@@ -88,7 +87,7 @@ TEST_CASE("train_diffusion with whitened latents stores the map and samples thro
   REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
   REQUIRE(fs::exists(t.run / "model" / "latents.safetensors"));
   haar::DiffusionModel model(t.run / "model", torch::kCPU);
-  const haar::LatentNormalizer& n = model.config().latents;
+  const haar::LatentNormalizer& n = model.config().normalizer;
   CHECK(model.config().normalization == haar::LatentNormalization::Whiten);
   // The training maps come out with standard deviation σ_d on the scalp.
   const haar::LatentStore store(haar::latent_store_path(t.data));
@@ -150,7 +149,7 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(!torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g), b));
 
   const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
-  const haar::LatentMap map = haar::guide_latent_map(a[0], model.config().latents, guides);
+  const haar::LatentMap map = haar::guide_latent_map(a[0], model.config().normalizer, guides);
   const haar::Strands guide_strands = haar::decode_latent_map(*model.vae(), guides, map);
   CHECK(guide_strands.num_strands() == static_cast<std::size_t>(guides.num_valid()));
   const haar::ScalpMap target = haar::load_or_build_scalp_map(t.head.scalp, 32, haar::head_fingerprint(t.head), t.dir / "cache");
@@ -245,7 +244,7 @@ TEST_CASE("sample_best_of returns, per row, the sample of the candidate it chose
     // No other candidate satisfies more of the prompt than the kept one.
     const auto satisfied = [&](int cand) {
       const torch::Tensor z = haar::sample_latents(*model.net(), one, {haar::candidate_noise_id(ids[r], cand)}, g)[0];
-      const haar::Strands s = haar::decode_latent_map(*model.vae(), guides, haar::guide_latent_map(z, model.config().latents, guides));
+      const haar::Strands s = haar::decode_latent_map(*model.vae(), guides, haar::guide_latent_map(z, model.config().normalizer, guides));
       return haar::caption_agreement(haar::parse_caption(prompts[r]), haar::measure_attributes(s, t.head, landmarks)).satisfied;
     };
     for (int cand = 0; cand < 3; ++cand) CHECK(satisfied(cand) <= satisfied(chosen[r]));
@@ -257,53 +256,6 @@ TEST_CASE("sample_best_of returns, per row, the sample of the candidate it chose
   CHECK(torch::allclose(mixed[1], haar::sample_latents(*model.net(), c2, ids, g)[1], 1e-4, 1e-5));
   CHECK_THROWS_AS(haar::sample_best_of(model, c, {"long hair"}, ids, g, 2, t.head, guides), haar::ShapeError);
   CHECK_THROWS_AS(haar::sample_best_of(model, c, prompts, ids, g, 0, t.head, guides), haar::ConfigError);
-}
-
-TEST_CASE("train_classifier → classifier-guided sampling at toy size", "[diffusion][guidance][train]") {
-  TinyRun t("diffusion_classifier", 4);
-  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
-  const auto classifier_config = [&](const fs::path& model) {
-    haar::ConfigReader root =
-        haar::ConfigReader::from_string("model: " + model.string() +
-                                            "\n"
-                                            "data: {dataset: " +
-                                            t.data.string() +
-                                            ", batch_size: 4, val_sigmas: [0.5, 8]}\n"
-                                            "classifier: {width: 8}\n"
-                                            "train: {steps: 4, lr: 1.0e-3, log_every: 2, checkpoint_every: 2, validate_every: 4}\n",
-                                        "tiny_classifier.yaml");
-    return haar::read_classifier_training_config(root);
-  };
-  const fs::path run = t.dir / "classifier";
-  REQUIRE(haar::train_classifier(classifier_config(t.run / "model"), run, false, torch::kCPU));
-  REQUIRE(fs::exists(run / "classifier.safetensors"));
-  const std::string metrics = haar::testing::read_text(run / "metrics.jsonl");
-  CHECK(metrics.find("texture_acc@0.5") != std::string::npos);
-  CHECK(metrics.find("length_acc@8") != std::string::npos);
-  CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.run / "model"), run, false, torch::kCPU), haar::ConfigError);  // run exists
-  CHECK_THROWS_AS(haar::train_classifier(classifier_config(t.dir / "no_model"), t.dir / "c2", false, torch::kCPU), haar::IoError);
-  haar::ConfigReader bad = haar::ConfigReader::from_string("model: m\ndata: {dataset: d, sigma_min: 9, sigma_max: 1}\n", "bad.yaml");
-  CHECK_THROWS_AS(haar::read_classifier_training_config(bad), haar::ConfigError);
-
-  haar::DiffusionModel model(t.run / "model", torch::kCPU);
-  const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
-  const std::vector<std::string> prompts = {"long straight hair", "a hairstyle"};
-  const haar::TextCondition c = model.encode(prompts);
-  const std::vector<std::uint64_t> ids = {1, 2};
-  haar::GenerateOptions g;
-  g.steps = 4;
-  g.seed = 3;
-  const torch::Tensor plain = haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides);
-  g.guidance = haar::attribute_guidance(model.dir(), (run / "classifier.safetensors").string(), 3.0, model.config().latents, torch::kCPU);
-  REQUIRE(g.guidance.active());
-  const torch::Tensor guided = haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides);
-  REQUIRE(guided.sizes() == plain.sizes());
-  CHECK(torch::isfinite(guided).all().item<bool>());
-  CHECK(torch::equal(guided, haar::sample_best_of(model, c, prompts, ids, g, 1, t.head, guides)));  // seeded
-  CHECK(guided[0].sub(plain[0]).abs().max().item<double>() > 1e-6);                                 // steered
-  CHECK(torch::equal(guided[1], plain[1]));                                                         // states nothing: untouched
-  CHECK(haar::sample_best_of(model, c, prompts, ids, g, 2, t.head, guides).sizes() == plain.sizes());
-  CHECK_THROWS_AS(haar::sample_latents(*model.net(), c, ids, g), haar::ShapeError);  // guidance without allowed classes
 }
 
 TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisation", "[diffusion][train]") {
@@ -329,37 +281,6 @@ TEST_CASE("model.text.frozen keeps the text transformer at its seeded initialisa
   // The flag is stored with the model and read back.
   haar::DiffusionModel model(t.dir / "frozen8" / "model", torch::kCPU);
   CHECK(model.config().transformer.frozen);
-}
-
-TEST_CASE("unet.texel_mlp_words: the text encoder appends each word's own vector, trained and sampled through", "[diffusion][train]") {
-  TinyRun t("diffusion_words", 4);
-  t.config.model.unet.texel_mlp_width = 16;
-  t.config.model.unet.texel_mlp_text = true;
-  t.config.model.unet.texel_mlp_words = 8;
-  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
-  haar::DiffusionModel model(t.run / "model", torch::kCPU);
-  CHECK(model.config().unet.texel_mlp_words == 8);
-  CHECK(model.context_dim() == 32 + 8);
-  // [CLS] hair [SEP] and [CLS] hair hair [SEP] (the tiny vocabulary has whole "hair").
-  const haar::TextCondition c = model.encode({"hair", "hair hair"});
-  REQUIRE(c.context.size(2) == 40);
-  // The word channels are text.words' rows for the ids, unmixed by the transformer: one word, one vector,
-  // wherever it stands, while the transformer's channels differ by position.
-  const torch::Tensor w = c.context.narrow(2, 32, 8), tokens = c.context.narrow(2, 0, 32);
-  CHECK(torch::allclose(w[0][1], w[1][1]));
-  CHECK(torch::allclose(w[1][1], w[1][2]));
-  CHECK(!torch::allclose(tokens[1][1], tokens[1][2]));
-  CHECK(!torch::allclose(w[0][0], w[0][1]));  // [CLS] is another word
-  const auto weights = haar::read_safetensors(t.run / "model" / "diffusion.safetensors");
-  CHECK(weights.at("text.words.weight").size(1) == 8);
-  CHECK(weights.at("unet.texel_words.weight").abs().max().item<float>() > 0.f);  // trained from zero
-  haar::GenerateOptions g;
-  g.steps = 3;
-  CHECK(haar::sample_latents(*model.net(), c, {0, 1}, g).sizes() == torch::IntArrayRef({2, 16, 8, 8}));
-  // Only the transformer encoder has the words to append.
-  CHECK_THROWS_WITH(haar::read_diffusion_model_config(haar::ConfigReader::from_string(
-                        "unet: {texel_mlp_width: 8, texel_mlp_words: 4}\ntext: {encoder: precomputed, embeddings: e.safetensors}\n", "m.yaml")),
-                    Catch::Contains("m.yaml") && Catch::Contains("texel_mlp_words") && Catch::Contains("precomputed"));
 }
 
 TEST_CASE("train_diffusion resumes exactly and refuses bad setups", "[diffusion][train]") {
@@ -450,7 +371,7 @@ haar::DiffusionTrainingConfig prior_stage(const TinyRun& t) {
 
 }  // namespace
 
-TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then the full objective trains around it", "[diffusion][train]") {
+TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then the full objective trains both", "[diffusion][train]") {
   TinyRun t("diffusion_prior", 4);
   haar::DiffusionTrainingConfig stage1 = prior_stage(t);
   const fs::path source = t.run / "model";
@@ -478,16 +399,24 @@ TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then t
   haar::GenerateOptions g;
   g.steps = 3;
   CHECK(haar::sample_latents(*model.net(), c, {0, 1}, g).sizes() == torch::IntArrayRef({2, 16, 8, 8}));
-  // One Euler step returns D_guided(x_T, σ_max) itself; the prior mean's own guidance scale adds
-  // (1 − c_skip)·(s_prior − s)·(μ_c − μ_u) to it, and equal scales are plain CFG.
+  // The prior mean never enters D or the denoising loss: both are the U-Net's own.
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor x = torch::randn({2, 16, 8, 8}), n = torch::randn({2, 16, 8, 8}), sigma = torch::tensor({0.3f, 20.f});
+    haar::HaarDiffusionImpl& net = *model.net();
+    CHECK(torch::equal(net.denoise(x, sigma, c), haar::denoise(*net.unet, x, sigma, c.context, c.mask, net.config().denoiser)));
+    const haar::DiffusionLoss l = net.losses(x, n, sigma, c, {});
+    CHECK(torch::equal(l.denoising, haar::denoiser_loss(*net.unet, x, n, sigma, c.context, c.mask, {}, net.config().denoiser)));
+    CHECK(l.prior.defined());
+  }
+  // One Euler step returns D_guided(x_T, σ_max) itself; the prior's guidance adds (1 − c_skip)·s_prior·(μ_c − μ_u)
+  // to it; unset or 0 it is plain CFG.
   g.steps = 1;
   g.sampler.sampler = haar::Sampler::Euler;
   g.cfg_scale = 3.0;
   const torch::Tensor plain = haar::sample_latents(*model.net(), c, {0, 1}, g);
-  g.prior_cfg_scale = 3.0;
+  g.prior_cfg_scale = 0.0;
   CHECK(torch::equal(haar::sample_latents(*model.net(), c, {0, 1}, g), plain));
-  g.prior_cfg_scale = 1.0;
-  const torch::Tensor apart = haar::sample_latents(*model.net(), c, {0, 1}, g);
   torch::Tensor mu_u;
   {
     torch::NoGradGuard no_grad;
@@ -495,39 +424,13 @@ TEST_CASE("model.prior: objective prior_mean trains the prior mean alone, then t
     mu_u = model.net()->prior->forward(null.context, null.mask);
   }
   const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
-  CHECK(torch::allclose(apart - plain, (1 - skip) * (1.0 - 3.0) * (mu.detach() - mu_u), 1e-4, 1e-4));
-
-  // mode: guidance leaves D and the denoising loss the U-Net's own, and sampling adds the whole
-  // (1 − c_skip)·s_prior·(μ_c − μ_u); unset (or 0) it is plain CFG without the prior.
-  const fs::path guided_dir = t.dir / "stage1_guidance";
-  fs::copy(t.dir / "stage1" / "model", guided_dir, fs::copy_options::recursive);
-  YAML::Node yaml = YAML::LoadFile((guided_dir / "model.yaml").string());
-  yaml["model"]["prior"]["mode"] = "guidance";
-  std::ofstream(guided_dir / "model.yaml") << YAML::Dump(yaml);
-  haar::DiffusionModel guided(guided_dir, torch::kCPU);
-  REQUIRE(guided.config().prior.mode == haar::PriorMode::Guidance);
-  CHECK(!guided.net()->centred_on_prior());
-  {
-    torch::NoGradGuard no_grad;
-    const torch::Tensor x = torch::randn({2, 16, 8, 8}), n = torch::randn({2, 16, 8, 8}), sigma = torch::tensor({0.3f, 20.f});
-    haar::HaarDiffusionImpl& net = *guided.net();
-    CHECK(torch::equal(guided.net()->denoise(x, sigma, c), haar::denoise(*net.unet, x, sigma, c.context, c.mask, net.config().denoiser)));
-    CHECK(!torch::equal(model.net()->denoise(x, sigma, c), guided.net()->denoise(x, sigma, c)));  // the centred one differs
-    const haar::DiffusionLoss l = guided.net()->losses(x, n, sigma, c, {});
-    CHECK(torch::equal(l.denoising, haar::denoiser_loss(*net.unet, x, n, sigma, c.context, c.mask, {}, net.config().denoiser)));
-    CHECK(l.prior.defined());
-  }
-  g.prior_cfg_scale.reset();
-  const torch::Tensor guided_plain = haar::sample_latents(*guided.net(), c, {0, 1}, g);
-  g.prior_cfg_scale = 0.0;
-  CHECK(torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
   g.prior_cfg_scale = 2.0;
-  CHECK(torch::allclose(haar::sample_latents(*guided.net(), c, {0, 1}, g) - guided_plain, (1 - skip) * 2.0 * (mu.detach() - mu_u), 1e-4, 1e-4));
+  CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g) - plain, (1 - skip) * 2.0 * (mu.detach() - mu_u), 1e-4, 1e-4));
   // prior_sigma_min: the term stops below it (the one step here is at σ_max).
   g.prior_sigma_min = g.sigma_max;
-  CHECK(!torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
+  CHECK(!torch::equal(haar::sample_latents(*model.net(), c, {0, 1}, g), plain));
   g.prior_sigma_min = 1.01 * g.sigma_max;
-  CHECK(torch::equal(haar::sample_latents(*guided.net(), c, {0, 1}, g), guided_plain));
+  CHECK(torch::equal(haar::sample_latents(*model.net(), c, {0, 1}, g), plain));
   g.prior_sigma_min = 0.0;
 
   // Stage 2 starts from stage 1's prior (not re-initialised) and logs both terms.
@@ -552,7 +455,6 @@ TEST_CASE("model.prior.text: own trains a prior encoder beside the U-Net's, whic
   TinyRun t("diffusion_prior_own", 4);
   haar::DiffusionTrainingConfig own = prior_stage(t);
   const fs::path source = t.run / "model";
-  own.model.prior.mode = haar::PriorMode::Guidance;
   own.model.prior.own_text = true;
   own.train.steps = 1;
   own.train.lr = 1e-12;  // the prior encoder's start can be compared
@@ -601,27 +503,19 @@ TEST_CASE("model.prior.text: own trains a prior encoder beside the U-Net's, whic
   g.prior_cfg_scale = 2.0;
   const double skip = haar::edm::c_skip(g.sigma_max, model.config().denoiser.sigma_data);
   CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g) - plain, (1 - skip) * 2.0 * (mu - mu_u), 1e-4, 1e-4));
-  // prior_replaces_cfg: there the step is the unconditional D plus the same term, whatever the CFG scale.
-  g.prior_replaces_cfg = true;
-  const torch::Tensor replaced = haar::sample_latents(*model.net(), c, {0, 1}, g);
-  haar::GenerateOptions u = g;
-  u.cfg_scale = 0.0;
-  u.prior_cfg_scale.reset();
-  CHECK(torch::allclose(replaced - haar::sample_latents(*model.net(), c, {0, 1}, u), (1 - skip) * 2.0 * (mu - mu_u), 1e-4, 1e-4));
   g.prior_sigma_min = 1.01 * g.sigma_max;  // below the cut: plain CFG again
   CHECK(torch::allclose(haar::sample_latents(*model.net(), c, {0, 1}, g), plain, 1e-5, 1e-5));
   g.prior_sigma_min = 0.0;
-  g.prior_replaces_cfg = false;
 
   // An edit inverts the prior's embedding alongside the U-Net's and walks both.
   haar::EditOptions e;
-  e.steps1 = 3;
+  e.inversion_steps = 3;
   e.finetune = false;
   e.alphas = {0.0, 1.0};
   e.sampling.steps = 2;
   e.sampling.prior_cfg_scale = 2.0;
   const haar::ScalpMap guides = haar::guide_scalp(t.head, 8);
-  const haar::LatentMap input = haar::guide_latent_map(plain[0], model.config().latents, guides);
+  const haar::LatentMap input = haar::guide_latent_map(plain[0], model.config().normalizer, guides);
   const haar::EditResult r = haar::edit_latents(model, input, "short hair", e);
   REQUIRE(r.latents.size() == 2);
   CHECK(torch::isfinite(r.latents[1]).all().item<bool>());
@@ -659,11 +553,11 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   g.steps = 3;
   g.seed = 2;
   const haar::TextCondition c = model.encode({"long hair"});
-  const haar::LatentMap input = haar::guide_latent_map(haar::sample_latents(*model.net(), c, {0}, g)[0], model.config().latents, guides);
+  const haar::LatentMap input = haar::guide_latent_map(haar::sample_latents(*model.net(), c, {0}, g)[0], model.config().normalizer, guides);
 
   haar::EditOptions o;
-  o.steps1 = 6;
-  o.steps2 = 3;
+  o.inversion_steps = 6;
+  o.finetune_steps = 3;
   o.alphas = {0.0, 0.5, 1.0};
   o.sampling.steps = 3;
   o.sampling.seed = 4;
@@ -712,7 +606,7 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   REQUIRE(ri.latents.size() == 3);
   CHECK(torch::allclose(ri.latents[0], haar::edit_latents(model, input, "short hair", inv).latents[0]));
   const torch::Tensor m = input.mask.to(torch::kFloat);
-  const torch::Tensor x_in = model.config().latents.normalise(input.latents, input.mask);
+  const torch::Tensor x_in = model.config().normalizer.normalise(input.latents, input.mask);
   const auto rms = [&](const torch::Tensor& z) { return ((z - x_in).pow(2) * m).sum().div(m.sum() * z.size(0)).sqrt().item<double>(); };
   INFO("inverted " << rms(ri.latents[0]) << ", from noise " << rms(from_noise.latents[0]));
   CHECK(rms(ri.latents[0]) < 0.35 * rms(from_noise.latents[0]));  // 0.25 measured with this barely trained model
@@ -729,7 +623,7 @@ TEST_CASE("edit_latents: a tiny-model edit runs end to end and leaves the model 
   wrong.latents = torch::zeros({64, 8, 8});
   CHECK_THROWS_WITH(haar::edit_latents(model, wrong, "short hair", o), Catch::Contains("another model"));
   CHECK_THROWS_AS(haar::edit_latents(model, input, " ", o), haar::ConfigError);
-  haar::ConfigReader bad = haar::ConfigReader::from_string("steps1: 10\nalpha: [0, 1]\n", "edit.yaml");
+  haar::ConfigReader bad = haar::ConfigReader::from_string("inversion_steps: 10\nalpha: [0, 1]\n", "edit.yaml");
   CHECK_THROWS_WITH(haar::read_edit_options(bad), Catch::Contains("alphas"));
 }
 
@@ -775,4 +669,16 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
   CHECK(s.nna_latent <= 1.0);
   CHECK(s.penetration >= 0.0);
   CHECK(s.penetration < 0.5);
+}
+
+TEST_CASE("haar_eval replaces only its own part of a curated report.md", "[diffusion][eval]") {
+  const std::string begin = haar::kReportBegin, end = haar::kReportEnd;
+  // A new or generated-only file becomes the generated text between the markers.
+  CHECK(haar::splice_generated_report("", "tables\n") == begin + "\ntables\n" + end + "\n");
+  CHECK(haar::splice_generated_report("# old tables\n", "new\n") == begin + "\nnew\n" + end + "\n");
+  // A curated file keeps everything outside the markers, byte for byte.
+  const std::string curated = "# Report\n\nSummary.\n\n" + begin + "\nold tables\n" + end + "\n\n## Hand-written section\n";
+  const std::string once = haar::splice_generated_report(curated, "new tables\n");
+  CHECK(once == "# Report\n\nSummary.\n\n" + begin + "\nnew tables\n" + end + "\n\n## Hand-written section\n");
+  CHECK(haar::splice_generated_report(once, "new tables\n") == once);  // idempotent
 }

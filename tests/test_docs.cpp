@@ -76,9 +76,9 @@ TEST_CASE("configs/edit.yaml is accepted by haar_edit's reader and its checks", 
   CHECK_NOTHROW(haar::check_edit_options(o));
   CHECK(o.start_from_inversion);
   // The values docs/config.md and the editing report quote.
-  CHECK(o.steps1 == 300);
-  CHECK(o.lr1 == 5e-2);
-  CHECK(o.steps2 == 600);
+  CHECK(o.inversion_steps == 300);
+  CHECK(o.inversion_lr == 5e-2);
+  CHECK(o.finetune_steps == 600);
   CHECK(o.finetune_ema == 0.9997);
 }
 
@@ -89,8 +89,8 @@ TEST_CASE("configs/edit_reference.yaml holds the reference's editing settings", 
   CHECK_NOTHROW(haar::check_edit_options(o));
   CHECK(!o.start_from_inversion);
   CHECK(o.sampling.sampler.sampler == haar::Sampler::EulerAncestral);
-  CHECK(o.steps1 == 1500);
-  CHECK(o.lr1 == 1e-3);
-  CHECK(o.steps2 == 600);
-  CHECK(o.lr2 == 1e-4);
+  CHECK(o.inversion_steps == 1500);
+  CHECK(o.inversion_lr == 1e-3);
+  CHECK(o.finetune_steps == 600);
+  CHECK(o.finetune_lr == 1e-4);
 }

@@ -1,4 +1,6 @@
 // EDM formulas against the reference numbers (haar-python-reference.md §11).
+#include <torch/torch.h>
+
 #include <catch2/catch.hpp>
 
 #include "haar/diffusion/edm.h"
@@ -26,8 +28,8 @@ TEST_CASE("EDM preconditioning and soft-min-SNR match the reference table", "[di
   CHECK(c_noise(std::exp(2.0), NoiseEmbedding::QuarterLogSigma) == Approx(0.5));
   // min-SNR-γ caps the SNR weight at γ; uniform is EDM's λ = 1/c_out² in F space.
   CHECK(loss_weight(0.01, 0.5, Weighting::MinSnr, 5.0) < loss_weight(0.01, 0.5, Weighting::Snr));
-  CHECK(loss_weight(10, 0.5, Weighting::MinSnr, 5.0) == Approx(loss_weight(10, 0.5, Weighting::Snr)));
-  CHECK(loss_weight(3, 0.5, Weighting::Uniform) == 1.0);
+  CHECK(loss_weight(10.0, 0.5, Weighting::MinSnr, 5.0) == Approx(loss_weight(10.0, 0.5, Weighting::Snr)));
+  CHECK(loss_weight(3.0, 0.5, Weighting::Uniform) == 1.0);
 }
 
 TEST_CASE("Karras sigmas and ancestral steps match the reference", "[diffusion][edm]") {
@@ -57,4 +59,32 @@ TEST_CASE("training sigma quantiles match the reference", "[diffusion][edm]") {
     CHECK(sigma_cosine_interpolated(u, 0.5) == Approx(sigma).epsilon(1e-4));
   }
   CHECK(sigma_log_normal(0.0) == Approx(std::exp(-1.2)));
+}
+
+TEST_CASE("the EDM formulas give the same numbers on a batch of σ as on each σ", "[diffusion][edm]") {
+  // The denoiser, the trainer and the samplers run the tensor instantiation; the tables above check the scalar one.
+  const std::vector<double> s = {0.002, 0.01, 0.3, 0.5, 1.0, 7.0, 80.0};
+  const torch::Tensor t = torch::tensor(s, torch::kDouble);
+  const auto agree = [&](const torch::Tensor& batch, const auto& scalar) {
+    REQUIRE(batch.sizes() == t.sizes());
+    for (std::size_t i = 0; i < s.size(); ++i) CHECK(batch[static_cast<std::int64_t>(i)].item<double>() == Approx(scalar(s[i])).epsilon(1e-12));
+  };
+  agree(c_skip(t, 0.5), [](double x) { return c_skip(x, 0.5); });
+  agree(c_out(t, 0.5), [](double x) { return c_out(x, 0.5); });
+  agree(c_in(t, 0.5), [](double x) { return c_in(x, 0.5); });
+  agree(c_noise(t, NoiseEmbedding::QuarterLogSigma), [](double x) { return c_noise(x, NoiseEmbedding::QuarterLogSigma); });
+  agree(c_noise(t, NoiseEmbedding::RawSigma), [](double x) { return x; });
+  for (auto w : {Weighting::SoftMinSnr, Weighting::MinSnr, Weighting::Snr, Weighting::Uniform})
+    agree(loss_weight(t, 0.5, w, 5.0), [w](double x) { return loss_weight(x, 0.5, w, 5.0); });
+  const torch::Tensor u = torch::linspace(0, 1, 7, torch::kDouble);
+  for (std::int64_t i = 0; i < 7; ++i) {
+    const double ui = u[i].item<double>();
+    CHECK(sigma_cosine_interpolated(u, 0.5)[i].item<double>() == Approx(sigma_cosine_interpolated(ui, 0.5)).epsilon(1e-12));
+    CHECK(sigma_log_normal(u, -1.2, 1.2)[i].item<double>() == Approx(sigma_log_normal(ui, -1.2, 1.2)).epsilon(1e-12));
+  }
+  // CFG: 0 is unconditional, 1 conditional, above 1 extrapolates past the conditional estimate.
+  CHECK(cfg(3.0, 1.0, 0.0) == 1.0);
+  CHECK(cfg(3.0, 1.0, 1.0) == 3.0);
+  CHECK(cfg(3.0, 1.0, 1.5) == 4.0);
+  CHECK(torch::equal(cfg(torch::full({2}, 3.0), torch::ones({2}), 1.5), torch::full({2}, 4.0)));
 }

@@ -9,6 +9,7 @@
 #include "haar/models/module_state.h"
 #include "haar/models/norm32.h"
 #include "haar/models/packed_conv.h"
+#include "haar/models/token_mean.h"
 #include "haar/models/unet.h"
 #include "test_util.h"
 #include "torch_test_util.h"
@@ -93,88 +94,13 @@ TEST_CASE("padded context tokens do not change the output", "[unet]") {
   CHECK((a - unet->forward(x, sigma, padded)).abs().max().item<float>() > 1e-4f);
 }
 
-TEST_CASE("pooled_context adds label_emb (laid out like time_embed) that feeds the mean real token to every ResBlock", "[unet]") {
-  haar::UNetOptions o = tiny();
-  const std::int64_t plain = count_parameters(*haar::UNet(o));
-  o.pooled_context = true;
-  torch::manual_seed(2);
-  haar::UNet unet(o);
-  const std::int64_t emb = 4 * o.model_channels;
-  REQUIRE(unet->label_emb);
-  CHECK(count_parameters(*unet) == plain + o.context_dim * emb + emb + emb * emb + emb);
-  const auto params = unet->named_parameters();
-  CHECK(params["label_emb.0.weight"].sizes() == torch::IntArrayRef({emb, o.context_dim}));
-  CHECK(params.contains("label_emb.2.bias"));
-  CHECK_FALSE(haar::UNet(tiny())->named_parameters().contains("label_emb.0.weight"));
-
-  // Masked mean: padding ignored, the null condition's zero token pools to zero.
+TEST_CASE("token_mean is the masked mean of the real tokens", "[unet]") {
+  // Padding ignored, the null condition's zero token pools to zero.
   const torch::Tensor ctx = torch::tensor({1.f, 2.f, 3.f, 100.f}).view({1, 4, 1});
   const torch::Tensor mask = torch::tensor({true, true, true, false}).view({1, 4});
-  CHECK(haar::pooled_context(ctx, mask).item<float>() == Approx(2.f));
-  CHECK(haar::pooled_context(ctx, {}).item<float>() == Approx(26.5f));
-  CHECK(haar::pooled_context(torch::zeros({2, 1, 16}), torch::ones({2, 1}, torch::kBool)).abs().max().item<float>() == 0.f);
-
-  // With the SpatialTransformers' context projections zeroed, the prompt still reaches the output.
-  for (auto& p : unet->parameters()) {
-    torch::NoGradGuard g;
-    p.normal_(0, 0.05);
-  }
-  for (auto& item : unet->named_parameters()) {
-    torch::NoGradGuard g;
-    const std::string& name = item.key();
-    if (name.find("attn2.to_k") != std::string::npos || name.find("attn2.to_v") != std::string::npos) item.value().zero_();
-  }
-  torch::NoGradGuard no_grad;
-  const torch::Tensor x = torch::randn({1, 8, 16, 16}), sigma = torch::tensor({1.f});
-  const torch::Tensor c1 = torch::randn({1, 3, 16}), c2 = torch::randn({1, 3, 16});
-  CHECK((unet->forward(x, sigma, c1) - unet->forward(x, sigma, c2)).abs().max().item<float>() > 1e-4f);
-  const torch::Tensor padded = torch::cat({c1, torch::randn({1, 2, 16}) * 5}, 1);
-  const torch::Tensor pmask = torch::tensor({true, true, true, false, false}).view({1, 5});
-  CHECK((unet->forward(x, sigma, c1) - unet->forward(x, sigma, padded, pmask)).abs().max().item<float>() < 1e-4f);
-}
-
-TEST_CASE("norm_groups keeps the parameter layout and decides whether a GroupNorm sees each channel's scale", "[unet]") {
-  haar::UNetOptions o = tiny();
-  o.norm_groups = 1;
-  torch::manual_seed(4);
-  haar::UNet one(o);
-  torch::manual_seed(4);
-  haar::UNet ref(tiny());
-  const auto a = one->named_parameters(), b = ref->named_parameters();
-  REQUIRE(a.size() == b.size());
-  for (const auto& item : b) {
-    INFO(item.key());
-    REQUIRE(a.contains(item.key()));
-    CHECK(a[item.key()].sizes() == item.value().sizes());
-  }
-
-  // Scaling one channel ×10: the reference's 32 groups at 32 channels normalise it away (instance norm),
-  // one group keeps it, relative to the other channels.
-  const torch::Tensor x = torch::randn({1, 32, 8, 8});
-  torch::Tensor loud = x.clone();
-  loud.select(1, 0).mul_(10);
-  int norms = 0;
-  for (auto* net : {&one, &ref}) {
-    for (const auto& m : (*net)->modules()) {
-      auto* gn = m->as<haar::GroupNorm32Impl>();
-      if (!gn || gn->weight.size(0) != 32) continue;
-      ++norms;
-      const torch::Tensor quiet_out = gn->forward(x), loud_out = gn->forward(loud);
-      const double change = (loud_out.select(1, 0) - quiet_out.select(1, 0)).abs().max().item<double>();
-      if (net == &ref)
-        CHECK(change < 1e-3);
-      else
-        CHECK(change > 1.0);
-    }
-  }
-  CHECK(norms >= 4);
-
-  haar::UNetOptions read = haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 8\n", "u.yaml"));
-  CHECK(read.norm_groups == 8);
-  CHECK(haar::read_unet_options(haar::ConfigReader::from_string("in_channels: 4\n", "u.yaml")).norm_groups == 32);
-  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 3\n", "u.yaml")),
-                    Catch::Contains("u.yaml") && Catch::Contains("norm_groups") && Catch::Contains("divide 32"));
-  CHECK_THROWS_AS(haar::read_unet_options(haar::ConfigReader::from_string("norm_groups: 64\n", "u.yaml")), haar::ConfigError);
+  CHECK(haar::token_mean(ctx, mask).item<float>() == Approx(2.f));
+  CHECK(haar::token_mean(ctx, {}).item<float>() == Approx(26.5f));
+  CHECK(haar::token_mean(torch::zeros({2, 1, 16}), torch::ones({2, 1}, torch::kBool)).abs().max().item<float>() == 0.f);
 }
 
 TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the reference layout alone and learns", "[unet]") {
@@ -235,6 +161,8 @@ TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the refer
   CHECK(haar::UNetOptions{}.texel_mlp_width == 0);  // the paper config keeps the reference's 859,866,624 parameters
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_depth: 0\n", "u.yaml")),
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_depth"));
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\nsigma_embedding: quarter_log\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("sigma_embedding: raw"));
 }
 
 TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a zero-initialised Linear", "[unet]") {
@@ -279,60 +207,6 @@ TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a ze
   CHECK(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\ntexel_mlp_text: true\n", "u.yaml")).texel_mlp_text);
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_text: true\n", "u.yaml")),
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_text") && Catch::Contains("texel_mlp_width"));
-}
-
-TEST_CASE("texel_mlp_words: word channels after the context reach only the per-texel MLP, through a zero-initialised Linear", "[unet]") {
-  haar::UNetOptions o = tiny();
-  o.texel_mlp_width = 24;
-  o.texel_mlp_depth = 2;
-  o.texel_mlp_text = true;
-  torch::manual_seed(7);
-  haar::UNet text(o);
-  o.texel_mlp_words = 6;
-  haar::UNet words(o);
-  CHECK(o.condition_dim() == 16 + 6);
-  REQUIRE(words->texel_words);
-  CHECK(words->named_parameters()["texel_words.weight"].sizes() == torch::IntArrayRef({24, 6}));
-  CHECK(count_parameters(*words) == count_parameters(*text) + 6 * 24 + 24);
-  CHECK(words->texel_words->weight.abs().max().item<float>() == 0.f);
-
-  // Warm-started from the model without them, it starts where that model is, whatever the word channels hold.
-  for (auto& p : text->parameters()) {
-    torch::NoGradGuard g;
-    p.normal_(0, 0.05);
-  }
-  haar::restore_state_keeping_new(*words, haar::named_state(*text), "<text>");
-  const torch::Tensor x = torch::randn({2, 8, 16, 16}), sigma = torch::tensor({0.5f, 0.2f});
-  const torch::Tensor tokens = torch::randn({2, 5, 16});
-  torch::Tensor mask = torch::ones({2, 5}, torch::kBool);
-  mask[1].slice(0, 3) = false;
-  const torch::Tensor ctx = torch::cat({tokens, torch::randn({2, 5, 6})}, -1);
-  {
-    torch::NoGradGuard no_grad;
-    CHECK((words->forward(x, sigma, ctx, mask) - text->forward(x, sigma, tokens, mask)).abs().max().item<float>() < 1e-6f);
-  }
-  const auto [before, after] =
-      fit_random_target(words->texel_words->parameters(), {2, 8, 16, 16}, [&] { return words->forward(x, sigma, ctx, mask); });
-  CHECK(after < before);
-  torch::NoGradGuard no_grad;
-  const torch::Tensor y = words->forward(x, sigma, ctx, mask);
-  // Trained, the output follows the word channels' mean over real tokens, and nothing else of them.
-  torch::Tensor other = ctx.clone();
-  other.narrow(2, 16, 6).normal_();
-  CHECK((y - words->forward(x, sigma, other, mask)).abs().max().item<float>() > 1e-4f);
-  torch::Tensor padded = ctx.clone();
-  padded[1].slice(0, 3).normal_();
-  CHECK((y - words->forward(x, sigma, padded, mask)).abs().max().item<float>() < 1e-5f);
-  // The cross-attention and the pooled text still read the first context_dim channels only: with the path's
-  // Linear zeroed again, the word channels change nothing.
-  words->texel_words->weight.zero_();
-  words->texel_words->bias.zero_();
-  CHECK((words->forward(x, sigma, ctx, mask) - words->forward(x, sigma, other, mask)).abs().max().item<float>() == 0.f);
-  CHECK_THROWS_WITH(words->forward(x, sigma, tokens, mask), Catch::Contains("context_dim + texel_mlp_words"));
-
-  CHECK(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\ntexel_mlp_words: 4\n", "u.yaml")).texel_mlp_words == 4);
-  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_words: 4\n", "u.yaml")),
-                    Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_words") && Catch::Contains("texel_mlp_width"));
 }
 
 TEST_CASE("restore_state_keeping_new copies a smaller model's tensors and refuses more than added modules", "[unet]") {

@@ -24,7 +24,6 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw              # raw (the reference) | quarter_log (EDM)
-    pooled_context: false             # true adds the mean text token to every ResBlock (label_emb): a tie at 5,000 steps, docs/config.md
   text:
     encoder: transformer              # transformer | precomputed | torchscript
     vocab: ""                         # empty = built from the training captions

@@ -1,5 +1,5 @@
 # The shipped default's last stage (scripts/make_default_model.sh; docs/eval/report.md, "A prior mean with its
-# own text encoder"): stage 3 plus `model.prior` in `mode: guidance` and `text: own`. Only the prior trains
+# own text encoder"): stage 3 plus `model.prior` with `text: own`. Only the prior trains
 # here, with its encoder, which starts as stage 3's; the U-Net and the encoder it reads stay stage 3's bit for
 # bit, so the model samples as stage 3 does until the prior's guidance is asked for (sampling.prior_cfg_scale,
 # --prior-cfg, --prior-sigma-min; the script writes 2 and 10 into the default's model.yaml).
@@ -29,7 +29,6 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw              # raw (the reference) | quarter_log (EDM)
-    pooled_context: false             # true adds the mean text token to every ResBlock (label_emb): a tie at 5,000 steps, docs/config.md
     texel_mlp_width: 512                # a per-texel MLP beside the output conv (docs/config.md)
     texel_mlp_depth: 3
     texel_mlp_text: true                # the pooled prompt into that MLP
@@ -51,7 +50,6 @@ model:
     rank: 16
     width: 256
     loss_weight: 1.0
-    mode: guidance                    # D stays the U-Net's own; the prior enters sampling only
     text: own                         # the prior's own text encoder, trained with it
   latents:
     guide_resolution: 32

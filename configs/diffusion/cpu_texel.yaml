@@ -27,7 +27,6 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw              # raw (the reference) | quarter_log (EDM)
-    pooled_context: false             # true adds the mean text token to every ResBlock (label_emb): a tie at 5,000 steps, docs/config.md
     texel_mlp_width: 512                # a per-texel MLP beside the output conv (docs/config.md)
     texel_mlp_depth: 3
   text:

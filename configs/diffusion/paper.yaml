@@ -26,7 +26,6 @@ model:
     transformer_depth: 1
     context_dim: 768
     sigma_embedding: raw              # raw (the reference) | quarter_log (EDM)
-    pooled_context: false             # the reference has no label_emb
   text:
     encoder: transformer              # transformer | precomputed | torchscript
     vocab: ""                         # empty = built from the training captions

@@ -30,8 +30,7 @@ void add_training_options(CLI::App& app, TrainingFlags& f, const std::string& co
 
 void add_precision_option(CLI::App& app, std::string& precision) {
   app.add_option("--precision", precision,
-                 "Inference precision: fp32 | bf16 (U-Net: bf16 weights and layer activations, norms, softmax and the residual stream in fp32; mlp "
-                 "strand decoder: bf16 layers, segment sums in fp32)")
+                 "Inference precision of the U-Net and strand decoder: fp32 | bf16 (norms, softmax and sums stay fp32)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();
 }
@@ -47,8 +46,7 @@ CLI::Option* add_model_scale_option(CLI::App& app, const std::string& name, doub
 
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg) {
   return add_model_scale_option(app, "--cfg", cfg,
-                                "Classifier-free guidance scale (1 = conditional, 0 = unconditional); default: the model's own, model.yaml "
-                                "sampling.cfg_scale (1.5 where it has none)");
+                                "Classifier-free guidance scale (1 = conditional, 0 = unconditional); default: the model's sampling.cfg_scale");
 }
 
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale) {
@@ -59,30 +57,20 @@ double resolve_cfg(const CLI::Option& flag, double given, double model_scale) {
 
 void add_prior_options(CLI::App& app, PriorFlags& f) {
   f.scale_option = add_model_scale_option(app, "--prior-cfg", f.scale,
-                                          "Guidance scale of the prior mean's class shift in the denoised estimate (models with model.prior; 1 = "
-                                          "the data's conditional mean unguided); default: the model's sampling.prior_cfg_scale, else plain CFG "
-                                          "(--cfg for a centred prior, 0 for a guidance-mode one)");
+                                          "Guidance of the prior mean's class shift (models with model.prior); default: the model's sampling.prior_cfg_scale");
   f.sigma_min_option = add_model_scale_option(app, "--prior-sigma-min", f.sigma_min,
-                                              "The prior mean's guidance acts only at noise levels σ >= this, where the layout is decided; "
-                                              "default: the model's sampling.prior_sigma_min, else 0 (every σ)")
+                                              "The prior mean's guidance acts only at σ >= this; default: the model's sampling.prior_sigma_min")
                            ->check(CLI::Range(0.0, 1e4));
-  f.shift_option = app.add_option("--prior-shift", f.shift,
-                                  "Where the prior mean's guidance acts: add it to the U-Net's CFG, or replace that CFG by the U-Net's "
-                                  "unconditional D plus the prior's class shift (a class the U-Net follows is then not counted twice); "
-                                  "default: the model's sampling.prior_shift, else add")
-                       ->check(CLI::IsMember({"add", "replace"}))
-                       ->default_str("");
 }
 
 PriorSampling resolve_prior_options(const PriorFlags& f, const PriorSampling& model, bool model_has_prior) {
-  for (const CLI::Option* o : {f.scale_option, f.sigma_min_option, f.shift_option})
+  for (const CLI::Option* o : {f.scale_option, f.sigma_min_option})
     if (o->count() && !model_has_prior)
       throw ConfigError(o->get_name() + ": the model has no prior mean (model.prior); drop the flag or use a model trained with one");
   PriorSampling p;
   p.scale = f.scale_option->count() ? std::optional<double>(f.scale) : model.scale;
   if (!f.scale_option->count() && model.scale) spdlog::info("prior-mean CFG {} (the model's sampling.prior_cfg_scale)", *model.scale);
   p.sigma_min = f.sigma_min_option->count() ? f.sigma_min : model.sigma_min;
-  p.replaces_cfg = f.shift_option->count() ? f.shift == "replace" : model.replaces_cfg;
   return p;
 }
 

@@ -35,23 +35,20 @@ void add_precision_option(CLI::App& app, std::string& precision);
 CLI::Option* add_cfg_option(CLI::App& app, double& cfg);
 // The scale to sample with: the flag's value where given, else the model's (logged as such).
 double resolve_cfg(const CLI::Option& flag, double given, double model_scale);
-// --prior-cfg, --prior-sigma-min and --prior-shift: the guidance on a prior mean (GenerateOptions::
-// prior_cfg_scale, prior_sigma_min and prior_replaces_cfg), resolved like --cfg from the model's
-// sampling.prior_cfg_scale / prior_sigma_min / prior_shift; the scale is unset where neither gives one
-// (plain CFG). Given for a model without a prior mean, any of them is refused (ConfigError) rather than
-// silently ignored.
+// --prior-cfg and --prior-sigma-min: the guidance on a prior mean (GenerateOptions::prior_cfg_scale and
+// prior_sigma_min), resolved like --cfg from the model's sampling.prior_cfg_scale / prior_sigma_min; the
+// scale is unset where neither gives one (no prior guidance). Given for a model without a prior mean,
+// either is refused (ConfigError) rather than silently ignored.
 struct PriorFlags {
   double scale = 1.0, sigma_min = 0.0;
-  std::string shift = "add";
-  CLI::Option *scale_option = nullptr, *sigma_min_option = nullptr, *shift_option = nullptr;  // set by add_prior_options
+  CLI::Option *scale_option = nullptr, *sigma_min_option = nullptr;  // set by add_prior_options
 };
 void add_prior_options(CLI::App& app, PriorFlags& flags);
 struct PriorSampling {
   std::optional<double> scale;
   double sigma_min = 0.0;
-  bool replaces_cfg = false;
 };
-// The model's own settings (DiffusionModel::prior_cfg_scale, prior_sigma_min, prior_replaces_cfg).
+// The model's own settings (DiffusionModel::prior_cfg_scale, prior_sigma_min).
 PriorSampling resolve_prior_options(const PriorFlags& flags, const PriorSampling& model, bool model_has_prior);
 
 // Sets up logging, threads and seed and validates the device; logs one line describing the runtime.

@@ -1,58 +1,37 @@
 #include "haar/diffusion/denoiser.h"
 
-#include "haar/diffusion/scalings.h"
-
 namespace haar {
-
-EdmScalings edm_scalings(const torch::Tensor& sigma, double sd) {
-  const torch::Tensor s2 = sigma.pow(2), d2 = torch::full_like(sigma, sd * sd);
-  return {d2 / (s2 + d2), sigma * sd / (s2 + d2).sqrt(), 1.0 / (s2 + d2).sqrt()};
-}
-
 namespace {
 
-// Per-sample scalings as [B, 1, 1, 1] tensors, so one formula serves a batch of different σ.
-EdmScalings scalings(const torch::Tensor& sigma, double sd) {
-  const EdmScalings k = edm_scalings(sigma, sd);
-  return {k.skip.view({-1, 1, 1, 1}), k.out.view({-1, 1, 1, 1}), k.in.view({-1, 1, 1, 1})};
-}
+// σ [B] as [B, 1, 1, 1], so one scaling per sample broadcasts over its map.
+torch::Tensor per_sample(const torch::Tensor& sigma) { return sigma.view({-1, 1, 1, 1}); }
 
-// edm::loss_weight for a batch of σ, on σ's device (no host round trip per step).
-torch::Tensor loss_weights(const torch::Tensor& sigma, const DenoiserOptions& o) {
-  const double d2 = o.sigma_data * o.sigma_data;
-  const torch::Tensor s2 = sigma.to(torch::kDouble).pow(2);
-  const torch::Tensor cout2 = s2 * d2 / (s2 + d2), snr = d2 / s2;
-  switch (o.weighting) {
-    case edm::Weighting::SoftMinSnr: return cout2 * snr / (1 + snr) / d2;
-    case edm::Weighting::MinSnr: return cout2 * snr.clamp_max(o.min_snr_gamma) / d2;
-    case edm::Weighting::Snr: return cout2 * snr / d2;
-    case edm::Weighting::Uniform: return torch::ones_like(s2);
-  }
-  return torch::ones_like(s2);
+// F(c_in·x, c_noise(σ), c): the network is told σ in the form its weights were trained with.
+torch::Tensor network(UNetImpl& unet, const torch::Tensor& scaled_x, const torch::Tensor& sigma, const torch::Tensor& context,
+                      const torch::Tensor& context_mask) {
+  const auto mode = unet.options().quarter_log_sigma ? edm::NoiseEmbedding::QuarterLogSigma : edm::NoiseEmbedding::RawSigma;
+  return unet.forward(scaled_x, edm::c_noise(sigma, mode), context, context_mask);
 }
 
 }  // namespace
 
 torch::Tensor denoise(UNetImpl& unet, const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context,
-                      const torch::Tensor& context_mask, const DenoiserOptions& o, const torch::Tensor& mean) {
-  const EdmScalings k = scalings(sigma, o.sigma_data);
-  const torch::Tensor f = k.out * unet.forward(k.in * x, sigma, context, context_mask);
-  if (!mean.defined()) return k.skip * x + f;
-  return mean + k.skip * (x - mean) + f;
+                      const torch::Tensor& context_mask, const DenoiserOptions& o) {
+  const torch::Tensor s = per_sample(sigma);
+  return edm::c_skip(s, o.sigma_data) * x + edm::c_out(s, o.sigma_data) * network(unet, edm::c_in(s, o.sigma_data) * x, sigma, context, context_mask);
 }
 
 torch::Tensor denoiser_loss(UNetImpl& unet, const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma,
-                            const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask, const DenoiserOptions& o,
-                            const torch::Tensor& mean) {
-  const EdmScalings k = scalings(sigma, o.sigma_data);
-  const torch::Tensor noised = x0 + sigma.view({-1, 1, 1, 1}) * noise;
-  torch::Tensor target = x0 - k.skip * noised;
-  if (mean.defined()) target = target - (1 - k.skip) * mean.detach();  // x0 − μ − c_skip·(x_σ − μ)
-  target = target / k.out;
-  torch::Tensor diff = unet.forward(k.in * noised, sigma, context, context_mask) - target;
-  if (o.metric.defined()) diff = torch::einsum("bchw,cd->bdhw", {diff, o.metric.to(diff.device(), diff.scalar_type())});
+                            const torch::Tensor& context, const torch::Tensor& context_mask, const torch::Tensor& mask,
+                            const DenoiserOptions& o) {
+  const torch::Tensor s = per_sample(sigma);
+  const torch::Tensor noised = x0 + s * noise;
+  const torch::Tensor target = (x0 - edm::c_skip(s, o.sigma_data) * noised) / edm::c_out(s, o.sigma_data);
+  torch::Tensor diff = network(unet, edm::c_in(s, o.sigma_data) * noised, sigma, context, context_mask) - target;
   if (mask.defined()) diff = diff * mask.to(diff.dtype());
-  return (loss_weights(sigma.detach(), o).to(diff.dtype()) * diff.pow(2).flatten(1).mean(1)).mean();
+  // The weights in double, on σ's device: no host round trip per step.
+  const torch::Tensor w = edm::loss_weight(sigma.detach().to(torch::kDouble), o.sigma_data, o.weighting, o.min_snr_gamma);
+  return (w.to(diff.dtype()) * diff.pow(2).flatten(1).mean(1)).mean();
 }
 
 }  // namespace haar

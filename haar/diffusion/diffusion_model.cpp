@@ -52,8 +52,6 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.embeddings = t.get<std::string>("embeddings", "");
     m.torchscript = t.get<std::string>("module", "");
     m.max_tokens = m.transformer.max_length;
-    if (m.unet.texel_mlp_words > 0 && m.text != TextSource::Transformer)
-      t.fail("encoder", "unet.texel_mlp_words needs the transformer encoder, which appends the word channels; set it to 0 for " + source);
     if (m.text == TextSource::Transformer && m.transformer.width != m.unet.context_dim)
       t.fail("width", "the text transformer's width " + std::to_string(m.transformer.width) +
                           " must equal unet.context_dim " + std::to_string(m.unet.context_dim));
@@ -68,7 +66,6 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.denoiser.sigma_data = d.get_in_range("sigma_data", m.denoiser.sigma_data, 1e-6, 1e6);
     m.denoiser.weighting = weighting_from(d.get_choice("weighting", "soft_min_snr", kWeightings));
     m.denoiser.min_snr_gamma = d.get_in_range("min_snr_gamma", m.denoiser.min_snr_gamma, 1e-6, 1e6);
-    m.latent_loss_metric = d.get_choice("loss_metric", "normalised", {"normalised", "latent"}) == "latent";
     d.finish();
   }
   {
@@ -103,12 +100,10 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   u["transformer_depth"] = m.unet.transformer_depth;
   u["context_dim"] = m.unet.context_dim;
   u["sigma_embedding"] = m.unet.quarter_log_sigma ? "quarter_log" : "raw";
-  u["pooled_context"] = m.unet.pooled_context;
   u["norm_groups"] = m.unet.norm_groups;
   u["texel_mlp_width"] = m.unet.texel_mlp_width;
   u["texel_mlp_depth"] = m.unet.texel_mlp_depth;
   u["texel_mlp_text"] = m.unet.texel_mlp_text;
-  u["texel_mlp_words"] = m.unet.texel_mlp_words;
   YAML::Node t = root["text"];
   t["encoder"] = text_source_name(m.text);
   t["vocab"] = m.vocab;
@@ -123,12 +118,10 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   d["sigma_data"] = m.denoiser.sigma_data;
   d["weighting"] = kWeightings[static_cast<std::size_t>(m.denoiser.weighting)];
   d["min_snr_gamma"] = m.denoiser.min_snr_gamma;
-  d["loss_metric"] = m.latent_loss_metric ? "latent" : "normalised";
   YAML::Node p = root["prior"];
   p["rank"] = m.prior.rank;
   p["width"] = m.prior.width;
   p["loss_weight"] = m.prior.loss_weight;
-  p["mode"] = to_string(m.prior.mode);
   p["text"] = m.prior.own_text ? "own" : "shared";
   YAML::Node l = root["latents"];
   l["guide_resolution"] = m.guide_resolution;
@@ -141,17 +134,11 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
 }
 
 HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t vocab_size) : config_(c) {
-  if (c.latent_loss_metric) {
-    if (!c.latents.inverse.defined() || c.latent_scale <= 0)
-      throw ConfigError("model.denoiser.loss_metric: latent needs the model's latent normalisation and latents.scale; they are measured at training");
-    config_.denoiser.metric = c.latents.inverse * c.latent_scale;
-  }
   unet = register_module("unet", UNet(c.unet));
-  if (c.prior.rank > 0) prior = register_module("prior", PriorMean(c.prior, c.unet.condition_dim(), c.unet.in_channels, c.guide_resolution));
+  if (c.prior.rank > 0) prior = register_module("prior", PriorMean(c.prior, c.unet.context_dim, c.unet.in_channels, c.guide_resolution));
   if (c.text == TextSource::Transformer) {
     TextTransformerOptions o = c.transformer;
     o.vocab_size = vocab_size;
-    o.word_width = c.unet.texel_mlp_words;
     text = register_module("text", TextTransformer(o));
     // Without gradients AdamW, clipping and weight decay all pass these parameters by.
     if (o.frozen)
@@ -177,27 +164,20 @@ torch::Tensor HaarDiffusionImpl::prior_mean(const TextCondition& c) {
   return prior->forward(v.context, v.mask);
 }
 
-bool HaarDiffusionImpl::centred_on_prior() const { return prior && config_.prior.mode == PriorMode::Centred; }
-
 torch::Tensor HaarDiffusionImpl::denoise(const torch::Tensor& x, const torch::Tensor& sigma, const TextCondition& c) {
-  const torch::Tensor mean = centred_on_prior() ? prior_mean(c) : torch::Tensor();
-  return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser, mean);
+  return haar::denoise(*unet, x, sigma, c.context, c.mask, config_.denoiser);
 }
 
 DiffusionLoss HaarDiffusionImpl::losses(const torch::Tensor& x0, const torch::Tensor& noise, const torch::Tensor& sigma, const TextCondition& c,
                                         const torch::Tensor& mask, bool prior_only) {
   if (prior_only && !prior) throw ConfigError("training only the prior mean needs one: set model.prior.rank > 0");
   DiffusionLoss l;
-  torch::Tensor mean;
-  if (prior) {
-    mean = prior_mean(c);
-    l.prior = prior_mean_loss(x0, mean, mask);
-  }
+  if (prior) l.prior = prior_mean_loss(x0, prior_mean(c), mask);
   if (prior_only) {
     l.total = l.prior;
     return l;
   }
-  l.denoising = denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser, centred_on_prior() ? mean : torch::Tensor());
+  l.denoising = denoiser_loss(*unet, x0, noise, sigma, c.context, c.mask, mask, config_.denoiser);
   l.total = prior ? l.denoising + config_.prior.loss_weight * l.prior : l.denoising;
   return l;
 }
@@ -218,16 +198,15 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
   if (sampling.has("prior_cfg_scale")) prior_cfg_scale_ = sampling.get_in_range("prior_cfg_scale", 1.0, -100.0, 100.0);
   prior_sigma_min_ = sampling.get_in_range("prior_sigma_min", prior_sigma_min_, 0.0, 1e4);
-  prior_replaces_cfg_ = sampling.get_choice("prior_shift", "add", {"add", "replace"}) == "replace";
   sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {
     const fs::path file = dir / "latents.safetensors";
     if (!fs::exists(file)) throw IoError(file.string() + ": missing (model.latents.normalise is whiten); re-export the model with train_diffusion");
-    config_.latents = LatentNormalizer::load(file, config_.unet.in_channels);
+    config_.normalizer = LatentNormalizer::load(file, config_.unet.in_channels);
   } else {
     if (config_.latent_scale <= 0) throw IoError(yaml.string() + ": model.latents.scale must be positive");
-    config_.latents = LatentNormalizer::scale(config_.unet.in_channels, config_.latent_scale);
+    config_.normalizer = LatentNormalizer::scale(config_.unet.in_channels, config_.latent_scale);
   }
   std::int64_t vocab_size = 0;
   if (config_.text != TextSource::Precomputed) {
@@ -274,7 +253,7 @@ void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, Ha
                           const fs::path& vocab_file, double cfg_scale) {
   fs::create_directories(dir);
   write_safetensors(dir / "diffusion.safetensors", named_state(ema), {{"haar.kind", "diffusion"}});
-  if (c.normalization == LatentNormalization::Whiten) c.latents.save(dir / "latents.safetensors");
+  if (c.normalization == LatentNormalization::Whiten) c.normalizer.save(dir / "latents.safetensors");
   const auto copy_in = [&](const fs::path& from, const std::string& name) {
     const fs::path to = dir / name;
     if (fs::exists(to) && fs::equivalent(from, to)) return;

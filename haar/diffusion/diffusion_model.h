@@ -48,13 +48,8 @@ struct DiffusionModelConfig {
   LatentNormalization normalization = LatentNormalization::Scale;
   double latent_scale = 0.0;   // scale mode: latents·scale have standard deviation σ_data; 0 = measure
   double whiten_floor = 1e-4;  // whiten mode: eigenvalue floor, relative to the largest
-  // denoiser.loss_metric: `normalised` measures the loss in the space the network works in; `latent` in the
-  // one-scale latent space, (F − T)·A⁻¹·scale per texel, where a whitened model's leading directions
-  // (a strand's length and direction) keep their size. Whitening weighs every direction alike and thereby
-  // cuts the reward for bangs 7× (docs/eval/report.md, "Bangs are decided at high σ").
-  bool latent_loss_metric = false;
   PriorMeanOptions prior;      // the text-conditioned data mean (prior_mean.h); rank 0 = none
-  LatentNormalizer latents;    // the map itself (measured at training, stored in latents.safetensors)
+  LatentNormalizer normalizer;  // the raw ↔ normalised map (measured at training, stored in latents.safetensors)
 };
 
 // Reads (and finishes) a `model:` section (unet, text, denoiser, latents).
@@ -63,7 +58,7 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader section);
 std::string diffusion_model_yaml(const DiffusionModelConfig& c);
 
 // The training loss and its terms: `denoising`, the masked, weighted EDM loss (denoiser.h), and `prior`,
-// the prior mean's regression loss (prior_mean.h; undefined without a prior mean);
+// the prior mean's regression loss (prior_mean.h; undefined without a prior mean), which never enters D;
 // total = denoising + prior.loss_weight·prior. `prior_only` skips the U-Net: total = the prior term.
 struct DiffusionLoss {
   torch::Tensor total, denoising, prior;
@@ -80,8 +75,6 @@ class HaarDiffusionImpl : public torch::nn::Module {
   TextTransformer prior_text{nullptr};  // model.prior.text: own
 
   const DiffusionModelConfig& config() const { return config_; }
-  // Whether D is centred on the prior mean (model.prior.mode: centred), which CFG then scales with it.
-  bool centred_on_prior() const;
 
   // The condition of tokens (transformer source): `text`'s encoding, plus prior_text's where there is one.
   TextCondition encode_tokens(const torch::Tensor& ids, const torch::Tensor& mask);
@@ -131,13 +124,10 @@ class DiffusionModel {
   std::optional<double> prior_cfg_scale() const { return prior_cfg_scale_; }
   // The σ below which that guidance stops (`sampling.prior_sigma_min`, GenerateOptions::prior_sigma_min; 0).
   double prior_sigma_min() const { return prior_sigma_min_; }
-  // Whether that guidance replaces the U-Net's there (`sampling.prior_shift: replace`,
-  // GenerateOptions::prior_replaces_cfg) rather than adding to it (`add`, the default).
-  bool prior_replaces_cfg() const { return prior_replaces_cfg_; }
 
   // Conditions of prompts (empty prompts are refused with ConfigError).
   TextCondition encode(const std::vector<std::string>& prompts);
-  std::int64_t context_dim() const { return config_.unet.condition_dim(); }
+  std::int64_t context_dim() const { return config_.unet.context_dim; }
 
  private:
   std::filesystem::path dir_;
@@ -145,7 +135,6 @@ class DiffusionModel {
   double cfg_scale_ = 1.5;
   std::optional<double> prior_cfg_scale_;
   double prior_sigma_min_ = 0.0;
-  bool prior_replaces_cfg_ = false;
   torch::Device device_;
   HaarDiffusion net_{nullptr};
   StrandVAE vae_{nullptr};

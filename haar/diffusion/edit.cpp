@@ -58,15 +58,14 @@ void check_edit_options(const EditOptions& o) {
 void use_model_prior_guidance(EditOptions& o, const DiffusionModel& model) {
   o.sampling.prior_cfg_scale = model.prior_cfg_scale();
   o.sampling.prior_sigma_min = model.prior_sigma_min();
-  o.sampling.prior_replaces_cfg = model.prior_replaces_cfg();
 }
 
 EditOptions read_edit_options(ConfigReader c) {
   EditOptions o;
-  o.steps1 = c.get_in_range("steps1", o.steps1, 1, 1000000);
-  o.lr1 = c.get_in_range("lr1", o.lr1, 0.0, 10.0);
-  o.steps2 = c.get_in_range("steps2", o.steps2, 0, 1000000);
-  o.lr2 = c.get_in_range("lr2", o.lr2, 0.0, 10.0);
+  o.inversion_steps = c.get_in_range("inversion_steps", o.inversion_steps, 1, 1000000);
+  o.inversion_lr = c.get_in_range("inversion_lr", o.inversion_lr, 0.0, 10.0);
+  o.finetune_steps = c.get_in_range("finetune_steps", o.finetune_steps, 0, 1000000);
+  o.finetune_lr = c.get_in_range("finetune_lr", o.finetune_lr, 0.0, 10.0);
   o.finetune = c.get("finetune", o.finetune);
   o.beta1 = c.get_in_range("beta1", o.beta1, 0.0, 1.0);
   o.beta2 = c.get_in_range("beta2", o.beta2, 0.0, 1.0);
@@ -97,7 +96,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
     throw ShapeError("haar_edit: the input mask must be [" + std::to_string(P) + ", " + std::to_string(P) + "] with some texel set");
   const torch::Device device = model.device();
   const torch::Tensor mask = input.mask.to(device).view({1, 1, P, P});
-  const torch::Tensor x0 = mc.latents.normalise(input.latents.to(device).unsqueeze(0), mask);
+  const torch::Tensor x0 = mc.normalizer.normalise(input.latents.to(device).unsqueeze(0), mask);
   const TextCondition target = model.encode({prompt});
 
   HaarDiffusion net = copy_network(*model.net(), device);
@@ -124,16 +123,16 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   {
     std::vector<torch::Tensor> leaves{e_opt};
     if (p_opt.defined()) leaves.push_back(p_opt);
-    torch::optim::Adam adam(leaves, torch::optim::AdamOptions(o.lr1));
+    torch::optim::Adam adam(leaves, torch::optim::AdamOptions(o.inversion_lr));
     std::vector<double> curve;
-    for (int k = 0; k < o.steps1; ++k) {
+    for (int k = 0; k < o.inversion_steps; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/inversion", static_cast<std::uint64_t>(k)));
       adam.zero_grad();
       const torch::Tensor loss = input_loss(*net, x0, mask, with(e_opt, p_opt));
       loss.backward();
       adam.step();
       curve.push_back(loss.item<double>());
-      if (progress) progress(1, k + 1, o.steps1);
+      if (progress) progress(1, k + 1, o.inversion_steps);
     }
     std::tie(result.inversion_loss_start, result.inversion_loss_end) = ends(curve);
   }
@@ -146,17 +145,17 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
   lap(0);
 
   // Stage 2: fine-tune the copy with e_opt fixed.
-  if (o.finetune && o.steps2 > 0) {
+  if (o.finetune && o.finetune_steps > 0) {
     // Only the U-Net: the condition is fixed from here on, and a frozen text encoder stays frozen.
     for (auto& p : net->unet->parameters()) p.requires_grad_(true);
     net->train();
     torch::optim::AdamW opt(net->unet->parameters(),
-                            torch::optim::AdamWOptions(o.lr2).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
+                            torch::optim::AdamWOptions(o.finetune_lr).betas({o.beta1, o.beta2}).eps(o.eps).weight_decay(o.weight_decay));
     HaarDiffusion ema = o.finetune_ema > 0 ? copy_network(*net, device) : nullptr;
     if (ema)
       for (auto& p : ema->parameters()) p.requires_grad_(false);
     std::vector<double> curve;
-    for (int k = 0; k < o.steps2; ++k) {
+    for (int k = 0; k < o.finetune_steps; ++k) {
       torch::manual_seed(derive_seed(o.sampling.seed, "edit/finetune", static_cast<std::uint64_t>(k)));
       opt.zero_grad();
       const torch::Tensor loss = input_loss(*net, x0, mask, optimised);
@@ -164,7 +163,7 @@ EditResult edit_latents(DiffusionModel& model, const LatentMap& input, const std
       opt.step();
       if (ema) ema_update(*ema, *net, o.finetune_ema);
       curve.push_back(loss.item<double>());
-      if (progress) progress(2, k + 1, o.steps2);
+      if (progress) progress(2, k + 1, o.finetune_steps);
     }
     std::tie(result.finetune_loss_start, result.finetune_loss_end) = ends(curve);
     if (ema) net = ema;

@@ -24,10 +24,10 @@ class ConfigReader;
 class DiffusionModel;
 
 struct EditOptions {
-  int steps1 = 1500;  // textual inversion (Adam, torch defaults β = (0.9, 0.999), ε = 1e-8)
-  double lr1 = 1e-3;
-  int steps2 = 600;  // fine-tuning (AdamW); 0 or finetune = false skips it
-  double lr2 = 1e-4;
+  int inversion_steps = 1500;  // textual inversion (Adam, torch defaults β = (0.9, 0.999), ε = 1e-8)
+  double inversion_lr = 1e-3;
+  int finetune_steps = 600;  // fine-tuning (AdamW); 0 or finetune = false skips it
+  double finetune_lr = 1e-4;
   bool finetune = true;
   double beta1 = 0.95, beta2 = 0.999, eps = 1e-6, weight_decay = 1e-3;
   // Stage 3 samples with an EMA of the fine-tuned weights, started at the model's, when > 0; 0 samples

@@ -24,36 +24,29 @@ DenoiseFn guided_denoiser(HaarDiffusionImpl& net, const TextCondition& c, const 
                           const SampleProgressFn& progress) {
   const TextCondition null = null_condition(c.batch(), c.dim(), c.context.device());
   const TextCondition pair = concat_conditions({c, null});
-  // D for the rows of `rows`, each counted as one evaluation of its sample.
-  const auto evaluate = [&net, &done, total, progress, b = c.batch()](const TextCondition& rows) {
-    return [&net, rows, &done, total, progress, b](const torch::Tensor& x, double sigma) {
-      const torch::Tensor d = net.denoise(x, torch::full({x.size(0)}, sigma, x.options()), rows);
-      done += b;
-      if (progress) progress(done, total);
-      return d;
-    };
+  // D of [x; x] against [cond; uncond], counted as one evaluation of each sample.
+  const PairDenoiseFn both = [&net, pair, &done, total, progress, b = c.batch()](const torch::Tensor& x2, double sigma) {
+    const torch::Tensor d = net.denoise(x2, torch::full({x2.size(0)}, sigma, x2.options()), pair);
+    done += b;
+    if (progress) progress(done, total);
+    return d;
   };
-  DenoiseFn guided = classifier_free_guidance(evaluate(pair), o.cfg_scale);
-  if (!net.prior || !o.prior_cfg_scale) return guided;
-  // Replacing, the U-Net's conditional branch is left out where the prior acts; adding, plain CFG already
-  // scales a centred prior mean's shift by s, and a guidance-mode one is not in D at all.
-  const double weight = *o.prior_cfg_scale - (!o.prior_replaces_cfg && net.centred_on_prior() ? o.cfg_scale : 0.0);
-  if (weight == 0 && !o.prior_replaces_cfg) return guided;
-  // The prior mean's guidance, set apart from the U-Net's: the conditions are fixed, so μ is computed once.
+  DenoiseFn guided = classifier_free_guidance(both, o.cfg_scale);
+  if (!net.prior || !o.prior_cfg_scale || *o.prior_cfg_scale == 0) return guided;
+  // The conditions are fixed, so the prior's class shift is computed once.
   const torch::Tensor mu = net.prior_mean(pair);
-  const torch::Tensor shift = weight * (mu.narrow(0, 0, c.batch()) - mu.narrow(0, c.batch(), c.batch()));
-  const DenoiseFn above = o.prior_replaces_cfg ? DenoiseFn(evaluate(null)) : guided;
-  return [guided = std::move(guided), above, shift, sd = net.config().denoiser.sigma_data, cut = o.prior_sigma_min](const torch::Tensor& x,
-                                                                                                                    double sigma) {
+  const torch::Tensor shift = *o.prior_cfg_scale * (mu.narrow(0, 0, c.batch()) - mu.narrow(0, c.batch(), c.batch()));
+  return [guided = std::move(guided), shift, sd = net.config().denoiser.sigma_data, cut = o.prior_sigma_min](const torch::Tensor& x,
+                                                                                                             double sigma) {
     if (sigma < cut) return guided(x, sigma);
-    return above(x, sigma) + (1.0 - edm::c_skip(sigma, sd)) * shift;
+    return guided(x, sigma) + (1.0 - edm::c_skip(sigma, sd)) * shift;
   };
 }
 
 }  // namespace
 
 torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, const std::vector<std::uint64_t>& noise_ids, const GenerateOptions& o,
-                             const SampleProgressFn& progress, const torch::Tensor& initial, const torch::Tensor& allowed) {
+                             const SampleProgressFn& progress, const torch::Tensor& initial) {
   const std::int64_t n = cond.batch();
   if (static_cast<std::int64_t>(noise_ids.size()) != n)
     throw ShapeError("sample_latents: " + std::to_string(noise_ids.size()) + " noise ids for " + std::to_string(n) + " conditions");
@@ -63,8 +56,6 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
   if (initial.defined() && initial.sizes() != torch::IntArrayRef{n, C, P, P})
     throw ShapeError("sample_latents: initial state " + c10::str(initial.sizes()) + " must be [" + std::to_string(n) + ", " +
                      std::to_string(C) + ", " + std::to_string(P) + ", " + std::to_string(P) + "]");
-  if ((o.guidance.active() || o.texture.active()) && (!allowed.defined() || allowed.size(0) != n))
-    throw ShapeError("sample_latents: attribute or texture guidance needs the allowed classes of all " + std::to_string(n) + " rows");
   const torch::Device device = cond.context.device();
   const std::vector<double> sigmas = edm::karras_sigmas(o.steps, o.sigma_min, o.sigma_max, o.rho);
   const std::int64_t total = n * evaluations_per_sample(o.sampler.sampler, o.steps);
@@ -84,9 +75,7 @@ torch::Tensor sample_latents(HaarDiffusionImpl& net, const TextCondition& cond, 
       return torch::stack(rows).to(device);
     };
     const torch::Tensor index = torch::arange(start, stop, torch::TensorOptions().dtype(torch::kLong).device(device));
-    DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o, done, total, progress);
-    if (o.guidance.active()) denoise = attribute_guided(std::move(denoise), o.guidance, allowed.slice(0, start, stop).to(device));
-    if (o.texture.active()) denoise = texture_guided(std::move(denoise), o.texture, texture_targets(allowed.slice(0, start, stop)));
+    const DenoiseFn denoise = guided_denoiser(net, select_rows(cond, index), o, done, total, progress);
     // Drawn even when `initial` replaces it, so the ancestral noise that follows is the same either way.
     const torch::Tensor seeded = draw() * sigmas.front();
     const torch::Tensor x = initial.defined() ? initial.slice(0, start, stop).to(device) : seeded;
@@ -134,7 +123,7 @@ LatentMap guide_latent_map(const torch::Tensor& normalised, const LatentNormaliz
 DecodedHairstyle decode_hairstyle(DiffusionModel& model, const torch::Tensor& normalised, const ScalpMap& guides, const ScalpMap& target,
                                   const UpsampleOptions& options, std::int64_t max_strands, const HeadSdf* sdf) {
   DecodedHairstyle h;
-  h.map = guide_latent_map(normalised, model.config().latents, guides);
+  h.map = guide_latent_map(normalised, model.config().normalizer, guides);
   h.guides = decode_latent_map(*model.vae(), guides, h.map, model.device());
   h.dense = target.T ? upsample_hairstyle(*model.vae(), h.map, guides, target, options, model.device(), max_strands, 8192, &h.guides)
                      : h.guides;

@@ -55,17 +55,6 @@ torch::Tensor LatentNormalizer::denormalise(const torch::Tensor& normalised, con
   return apply_channels(normalised, mean, inverse, false, mask);
 }
 
-std::string LatentNormalizer::fingerprint() const {
-  std::uint64_t h = 0xCBF29CE484222325ull;
-  for (const torch::Tensor& t : {mean, forward}) {
-    const torch::Tensor c = t.to(torch::kCPU, torch::kFloat).contiguous();
-    h = fnv1a(c.data_ptr<float>(), static_cast<std::size_t>(c.numel()) * sizeof(float), h);
-  }
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return hex;
-}
-
 void LatentNormalizer::save(const std::filesystem::path& path) const {
   write_safetensors(path, {{"mean", mean}, {"forward", forward}, {"inverse", inverse}}, {{"haar.kind", "latent_normalizer"}});
 }

@@ -34,9 +34,6 @@ struct LatentNormalizer {
   torch::Tensor normalise(const torch::Tensor& raw, const torch::Tensor& mask) const;
   torch::Tensor denormalise(const torch::Tensor& normalised, const torch::Tensor& mask) const;
 
-  // A 16-hex-digit hash of μ and A: tells whether a classifier (attribute_classifier.h) was trained in
-  // this model's latent space.
-  std::string fingerprint() const;
   // latents.safetensors in a model directory (mean, forward, inverse).
   void save(const std::filesystem::path& path) const;
   static LatentNormalizer load(const std::filesystem::path& path, std::int64_t channels);

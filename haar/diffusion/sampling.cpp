@@ -99,8 +99,7 @@ DenoiseFn classifier_free_guidance(const PairDenoiseFn& both, double scale) {
   return [both, scale](const torch::Tensor& x, double sigma) {
     const torch::Tensor d = both(torch::cat({x, x}), sigma);
     const auto parts = d.chunk(2);
-    if (scale <= 0) return parts[1];
-    return parts[1] + (parts[0] - parts[1]) * scale;
+    return edm::cfg(parts[0], parts[1], scale);
   };
 }
 

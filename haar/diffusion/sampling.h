@@ -39,9 +39,8 @@ torch::Tensor sample(const DenoiseFn& denoise, torch::Tensor x, const std::vecto
 // a one-step schedule has nothing to integrate and is refused.
 torch::Tensor invert(const DenoiseFn& denoise, torch::Tensor x0, const std::vector<double>& sigmas, const StepFn& on_step = {});
 
-// Guidance on the denoised prediction, as the reference: D = D_u + g·(D_c − D_u) for g > 0, D_u for
-// g ≤ 0 (so g = 1 is purely conditional). `both` evaluates [x; x] against [cond; uncond] in one batch
-// and returns [D_c; D_u].
+// Classifier-free guidance (edm::cfg) with both passes in one batch: `both` evaluates [x; x] against
+// [cond; uncond] and returns [D_c; D_u].
 using PairDenoiseFn = std::function<torch::Tensor(const torch::Tensor& x2, double sigma)>;
 DenoiseFn classifier_free_guidance(const PairDenoiseFn& both, double scale);
 

@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "haar/core/atomic_file.h"
@@ -13,10 +16,10 @@
 #include "haar/core/rng.h"
 #include "haar/data/dataset.h"
 #include "haar/data/dataset_synth.h"
-#include "haar/diffusion/best_of.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/eval/attributes.h"
+#include "haar/eval/best_of.h"
 #include "haar/eval/distribution.h"
 #include "haar/geometry/hair_map.h"
 #include "haar/geometry/head_config.h"
@@ -30,6 +33,16 @@
 namespace fs = std::filesystem;
 
 namespace haar {
+
+std::string splice_generated_report(const std::string& existing, const std::string& generated) {
+  const std::string wrapped = std::string(kReportBegin) + "\n" + generated + kReportEnd + "\n";
+  const std::size_t begin = existing.find(kReportBegin);
+  const std::size_t end = begin == std::string::npos ? std::string::npos : existing.find(kReportEnd, begin);
+  if (end == std::string::npos) return wrapped;
+  std::size_t after = end + std::string(kReportEnd).size();
+  if (after < existing.size() && existing[after] == '\n') ++after;
+  return existing.substr(0, begin) + wrapped + existing.substr(after);
+}
 namespace {
 
 // Guide-grid view of a set of hairstyles: latents [N, K, C] and world strands [N, K, 300] at the K valid
@@ -247,7 +260,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   for (std::size_t p = 0; p < n_heldout; ++p) {
     const std::size_t k = described[p];
     const LatentMap& m = ref_maps[k];
-    const torch::Tensor x0 = model.config().latents.normalise(m.latents.to(device).unsqueeze(0), m.mask.to(device).view({1, 1, P, P}));
+    const torch::Tensor x0 = model.config().normalizer.normalise(m.latents.to(device).unsqueeze(0), m.mask.to(device).view({1, 1, P, P}));
     ceiling_stored.add(said[p], measure_hair(ref.dense[k], head, landmarks));
     ceiling_decoded.add(said[p], measure_hair(decode(x0[0], 2000000 + k).dense, head, landmarks));
     ceiling_bar.tick();
@@ -343,12 +356,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                    {"cfg", o.sampling.cfg_scale},
                    {"prior_cfg", o.sampling.prior_cfg_scale ? nlohmann::json(*o.sampling.prior_cfg_scale) : nlohmann::json()},
                    {"prior_sigma_min", o.sampling.prior_sigma_min},
-                   {"prior_shift", o.sampling.prior_replaces_cfg ? "replace" : "add"},
                    {"sampler", to_string(o.sampling.sampler.sampler)},
                    {"seed", o.sampling.seed},
-                   {"candidates", o.candidates},
-                   {"classifier_scale", o.sampling.guidance.scale},
-                   {"texture_guidance", o.sampling.texture.scale}};
+                   {"candidates", o.candidates}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
   j["faithfulness"] = {{"heldout_phrasings", hj},
                        {"heldout_ceiling", {{"stored", ceiling_stored.json()}, {"decoded", ceiling_decoded.json()}}},
@@ -360,19 +370,15 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_generated_raw", pen_raw}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
                        {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
   write_file_atomic(out_dir / "report.json", [&](std::ostream& s) { s << j.dump(2) << '\n'; }, false);
-  write_file_atomic(
-      out_dir / "report.md",
-      [&](std::ostream& s) {
-        s << "# haar_eval report\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
+  std::ostringstream s;
+  {
+        s << "## The model as `haar_eval` reports it\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
           << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
           << o.sampling.cfg_scale
-          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{}{})", *o.sampling.prior_cfg_scale,
-                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "",
-                                                       o.sampling.prior_replaces_cfg ? ", replacing CFG there" : "")
+          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{})", *o.sampling.prior_cfg_scale,
+                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "")
                                          : "")
-          << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "")
-          << (o.sampling.guidance.active() ? fmt::format(", attribute classifier guidance {}", o.sampling.guidance.scale) : "")
-          << (o.sampling.texture.active() ? fmt::format(", texture guidance {}", o.sampling.texture.scale) : "") << ".\n\n"
+          << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "") << ".\n\n"
           << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
           << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
           << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
@@ -409,8 +415,15 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
           << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
           << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
           << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
-      },
-      false);
+  }
+  const fs::path md = out_dir / "report.md";
+  std::string existing;
+  if (fs::exists(md)) {
+    std::ifstream in(md, std::ios::binary);
+    existing.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string text = splice_generated_report(existing, s.str());
+  write_file_atomic(md, [&](std::ostream& out) { out << text; }, false);
   spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} % (raw {:.3f} %)",
                latent.nna, strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs),
                100 * pen_gen, 100 * pen_raw);

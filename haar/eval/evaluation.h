@@ -28,7 +28,7 @@ struct EvalOptions {
   std::vector<std::string> user_prompts;
   std::int64_t dense_strands = 10000;  // strands per generated hairstyle for measurement
   GenerateOptions sampling;      // steps, cfg, sampler, seed, batch
-  int candidates = 1;            // best-of-N per sample (haar/diffusion/best_of.h); 1 = the model alone
+  int candidates = 1;            // best-of-N per sample (best_of.h); 1 = the model alone
 };
 
 struct EvalSummary {
@@ -40,5 +40,12 @@ struct EvalSummary {
 
 EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const EvalOptions& options,
                            const std::filesystem::path& out_dir);
+
+// report.md is either the generated report alone or a curated document that embeds it between these
+// markers (docs/eval/report.md): a new run replaces only the text between them, so the prose around the
+// tables survives re-evaluation. `existing` without both markers (or empty) is replaced whole.
+inline constexpr const char* kReportBegin = "<!-- haar_eval:begin -->";
+inline constexpr const char* kReportEnd = "<!-- haar_eval:end -->";
+std::string splice_generated_report(const std::string& existing, const std::string& generated);
 
 }  // namespace haar

@@ -3,7 +3,7 @@
 #include "haar/core/config.h"
 #include "haar/core/error.h"
 #include "haar/core/shape_string.h"
-#include "haar/models/unet.h"
+#include "haar/models/token_mean.h"
 
 namespace nn = torch::nn;
 
@@ -14,13 +14,10 @@ PriorMeanOptions read_prior_mean_options(ConfigReader c) {
   o.rank = c.get_in_range("rank", o.rank, 0, 4096);
   o.width = c.get_in_range("width", o.width, 1, 65536);
   o.loss_weight = c.get_in_range("loss_weight", o.loss_weight, 0.0, 1e6);
-  o.mode = c.get_choice("mode", to_string(o.mode), {"centred", "guidance"}) == "guidance" ? PriorMode::Guidance : PriorMode::Centred;
   o.own_text = c.get_choice("text", "shared", {"shared", "own"}) == "own";
   c.finish();
   return o;
 }
-
-const char* to_string(PriorMode m) { return m == PriorMode::Guidance ? "guidance" : "centred"; }
 
 PriorMeanImpl::PriorMeanImpl(const PriorMeanOptions& o, std::int64_t context_dim, std::int64_t channels, std::int64_t resolution) {
   if (o.rank <= 0) throw ConfigError("model.prior.rank must be positive for a prior mean");
@@ -31,7 +28,7 @@ PriorMeanImpl::PriorMeanImpl(const PriorMeanOptions& o, std::int64_t context_dim
 }
 
 torch::Tensor PriorMeanImpl::forward(const torch::Tensor& context, const torch::Tensor& mask) {
-  const torch::Tensor a = mlp->forward(pooled_context(context, mask));
+  const torch::Tensor a = mlp->forward(token_mean(context, mask));
   return mean.unsqueeze(0) + torch::einsum("bk,kchw->bchw", {a, basis});
 }
 

@@ -6,29 +6,23 @@
 // the clean maps with its own loss instead, where every sample of every σ informs it.
 //   μ(c) = mean + Σ_k a_k(c)·basis_k,   a = MLP(masked mean of the text tokens)   (rank K)
 // `basis` starts at zero, so μ starts at `mean` (set_mean: the data's per-texel mean).
-// Two ways to use it (PriorMode): as the centre of the denoiser's preconditioning (denoiser.h), or only at
-// sampling, as a guidance term that adds the data's class shift to an unchanged denoiser (generate.h).
+// μ never enters D or its loss: sampling adds (1 − c_skip)·s_prior·(μ_c − μ_u) to the guided D
+// (generate.h), which under a Gaussian view of the data is the part of the posterior mean that a
+// denoiser blind to the condition misses.
 #include <torch/torch.h>
 
 namespace haar {
 
 class ConfigReader;
 
-// Centred: D = μ + c_skip·(x − μ) + c_out·F, the U-Net trained around μ. Guidance: D is the U-Net's own
-// (μ never enters it or its loss), and sampling adds (1 − c_skip)·s_prior·(μ_c − μ_u), which under a
-// Gaussian view of the data is the part of the posterior mean a denoiser blind to the condition misses.
-enum class PriorMode { Centred, Guidance };
-
 struct PriorMeanOptions {
   int rank = 0;     // K basis maps; 0 = no prior mean (the reference)
   int width = 256;  // hidden width of the coefficient MLP
   double loss_weight = 1.0;
-  PriorMode mode = PriorMode::Centred;
   // `own`: the prior reads its own text transformer (HaarDiffusion::prior_text), trained with it, so its
-  // features may serve the prior's loss without moving the ones the U-Net reads (docs/eval/report.md).
+  // features may serve the prior's loss without moving the ones the U-Net reads.
   bool own_text = false;
 };
-const char* to_string(PriorMode m);
 
 // Reads (and finishes) a `prior:` section.
 PriorMeanOptions read_prior_mean_options(ConfigReader section);

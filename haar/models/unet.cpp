@@ -9,6 +9,7 @@
 #include "haar/models/attention.h"
 #include "haar/models/norm32.h"
 #include "haar/models/packed_conv.h"
+#include "haar/models/token_mean.h"
 
 namespace haar {
 namespace {
@@ -134,24 +135,11 @@ torch::Tensor EmbedSequentialImpl::forward(torch::Tensor x, const torch::Tensor&
   return x;
 }
 
-torch::Tensor texel_sigma_features(const torch::Tensor& sigma) {
-  // Octave frequencies of ¼·ln σ resolve small noise levels, which the raw-σ sinusoid barely separates.
-  const torch::Tensor args = (0.25 * sigma.to(torch::kFloat).log()).unsqueeze(1) *
-                             torch::pow(2.0, torch::arange(kTexelSigmaFeatures / 2, sigma.options().dtype(torch::kFloat))).unsqueeze(0);
-  return torch::cat({torch::cos(args), torch::sin(args)}, 1);
-}
-
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim) {
   const int half = dim / 2;
   const torch::Tensor freqs = torch::exp(-std::log(10000.0) * torch::arange(half, sigma.options().dtype(torch::kFloat)) / static_cast<double>(half));
   const torch::Tensor args = sigma.to(torch::kFloat).unsqueeze(1) * freqs.unsqueeze(0);
   return torch::cat({torch::cos(args), torch::sin(args)}, 1);
-}
-
-torch::Tensor pooled_context(const torch::Tensor& context, const torch::Tensor& mask) {
-  if (!mask.defined()) return context.to(torch::kFloat).mean(1);
-  const torch::Tensor w = mask.to(torch::kFloat).unsqueeze(-1);
-  return (context.to(torch::kFloat) * w).sum(1) / w.sum(1).clamp_min(1.0);
 }
 
 UNetOptions read_unet_options(ConfigReader c) {
@@ -166,14 +154,13 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.transformer_depth = c.get_in_range("transformer_depth", o.transformer_depth, 1, 64);
   o.context_dim = c.get_in_range("context_dim", o.context_dim, 1, 16384);
   o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
-  o.pooled_context = c.get("pooled_context", o.pooled_context);
   o.norm_groups = c.get_in_range("norm_groups", o.norm_groups, 1, 32);
   o.texel_mlp_width = c.get_in_range("texel_mlp_width", o.texel_mlp_width, 0, 16384);
   o.texel_mlp_depth = c.get_in_range("texel_mlp_depth", o.texel_mlp_depth, 1, 16);
   o.texel_mlp_text = c.get("texel_mlp_text", o.texel_mlp_text);
   if (o.texel_mlp_text && o.texel_mlp_width == 0) c.fail("texel_mlp_text", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
-  o.texel_mlp_words = c.get_in_range("texel_mlp_words", o.texel_mlp_words, 0, 4096);
-  if (o.texel_mlp_words > 0 && o.texel_mlp_width == 0) c.fail("texel_mlp_words", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
+  if (o.texel_mlp_width > 0 && o.quarter_log_sigma)
+    c.fail("texel_mlp_width", "the per-texel MLP reads the raw noise level; use sigma_embedding: raw with it");
   if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
   if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
@@ -187,8 +174,6 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   if (o.model_channels % 32 || o.model_channels % o.num_heads) throw ConfigError("unet: model_channels must be a multiple of 32 and of num_heads");
   const int mc = o.model_channels, emb_dim = 4 * mc;
   time_embed = register_module("time_embed", nn::Sequential(nn::Linear(mc, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
-  if (o.pooled_context)
-    label_emb = register_module("label_emb", nn::Sequential(nn::Linear(o.context_dim, emb_dim), nn::SiLU(), nn::Linear(emb_dim, emb_dim)));
   const auto attends = [&](int ds) {
     return std::find(o.attention_resolutions.begin(), o.attention_resolutions.end(), ds) != o.attention_resolutions.end();
   };
@@ -247,50 +232,30 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
       output_blocks->push_back(block);
     }
   }
-  PackedConv2d last = conv(mc, o.out_channels, 3);
-  zero_parameters(last);
-  out = register_module("out", nn::Sequential(group_norm(o.norm_groups, mc), nn::SiLU(), last));
-  if (o.texel_mlp_width > 0) {
-    texel_mlp = register_module("texel_mlp", nn::Sequential());
-    int width = o.in_channels + mc + kTexelSigmaFeatures;
-    for (int i = 0; i < o.texel_mlp_depth; ++i) {
-      texel_mlp->push_back(nn::Linear(width, o.texel_mlp_width));
-      texel_mlp->push_back(nn::SiLU());
-      width = o.texel_mlp_width;
-    }
-    nn::Linear final(width, o.out_channels);
-    zero_parameters(final);
-    texel_mlp->push_back(final);
-    if (o.texel_mlp_text) {
-      texel_text = register_module("texel_text", nn::Linear(o.context_dim, o.texel_mlp_width));
-      zero_parameters(texel_text);
-    }
-    if (o.texel_mlp_words > 0) {
-      texel_words = register_module("texel_words", nn::Linear(o.texel_mlp_words, o.texel_mlp_width));
-      zero_parameters(texel_words);
-    }
+  out_norm_ = group_norm(o.norm_groups, mc);
+  out_conv_ = conv(mc, o.out_channels, 3);
+  zero_parameters(out_conv_);
+  out = register_module("out", nn::Sequential(out_norm_, nn::SiLU(), out_conv_));
+  if (o.texel_mlp_width > 0) texel_mlp = register_module("texel_mlp", TexelMlp(o.in_channels + mc, o.texel_mlp_width, o.texel_mlp_depth, o.out_channels));
+  if (o.texel_mlp_text) {
+    texel_text = register_module("texel_text", nn::Linear(o.context_dim, o.texel_mlp_width));
+    zero_parameters(texel_text);
   }
 }
 
-torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask) {
+torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& noise_labels, const torch::Tensor& context,
+                               const torch::Tensor& context_mask) {
   const int64_t factor = int64_t{1} << (options_.channel_mult.size() - 1);
   if (x.dim() != 4 || x.size(1) != options_.in_channels || x.size(2) % factor || x.size(3) % factor)
     throw ShapeError("unet: input " + c10::str(x.sizes()) + " must be [B, " + std::to_string(options_.in_channels) +
                      ", H, W] with H and W divisible by " + std::to_string(factor));
-  if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.condition_dim())
-    throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.condition_dim()) + "]" +
-                     (options_.texel_mlp_words ? " (context_dim + texel_mlp_words)" : ""));
+  if (context.dim() != 3 || context.size(0) != x.size(0) || context.size(2) != options_.context_dim)
+    throw ShapeError("unet: context " + c10::str(context.sizes()) + " must be [B, L, " + std::to_string(options_.context_dim) + "]");
   // Inputs arrive in float32; the residual stream and the skips stay float32, and each layer computes in
   // its weights' dtype (bf16 inference); the output is float32.
   const auto dtype = time_embed->parameters().front().scalar_type();
-  const torch::Tensor noise = options_.quarter_log_sigma ? 0.25 * sigma.log() : sigma;
-  torch::Tensor emb = time_embed->forward(sigma_embedding(noise, options_.model_channels).to(dtype));
-  // The word channels after context_dim are the per-texel MLP's alone.
-  const torch::Tensor tokens = texel_words ? context.narrow(2, 0, options_.context_dim) : context;
-  const torch::Tensor ctx = tokens.to(dtype).contiguous();
-  // One pooled prompt for both paths that take it (the σ embedding and the per-texel MLP).
-  const torch::Tensor pooled = label_emb || texel_text ? pooled_context(tokens, context_mask).to(dtype) : torch::Tensor();
-  if (label_emb) emb = emb + label_emb->forward(pooled);
+  const torch::Tensor emb = time_embed->forward(sigma_embedding(noise_labels, options_.model_channels).to(dtype));
+  const torch::Tensor ctx = context.to(dtype).contiguous();
   std::vector<torch::Tensor> skips;
   torch::Tensor h = x.to(torch::kFloat);
   for (auto& block : *input_blocks) {
@@ -302,23 +267,11 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& sig
     h = block->as<EmbedSequential>()->forward(torch::cat({h, skips.back()}, 1), emb, ctx, context_mask);
     skips.pop_back();
   }
-  if (!texel_mlp) return out->forward(h).to(torch::kFloat);
-  const torch::Tensor features = out->ptr(1)->as<nn::SiLUImpl>()->forward(out->ptr(0)->as<GroupNorm32Impl>()->forward(h));
-  const torch::Tensor f = out->ptr(2)->as<PackedConv2dImpl>()->forward(features).to(torch::kFloat);
-  const std::int64_t B = x.size(0), H = x.size(2), W = x.size(3);
-  const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
-  const torch::Tensor in = torch::cat({x.to(dtype), features.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
-  torch::Tensor t = texel_mlp->ptr(0)->as<nn::LinearImpl>()->forward(in);
-  torch::Tensor prompt;  // [B, width]: what the MLP's first layer is told of the prompt
-  if (texel_text) prompt = texel_text->forward(pooled);
-  if (texel_words) {
-    const torch::Tensor words = pooled_context(context.narrow(2, options_.context_dim, options_.texel_mlp_words), context_mask);
-    const torch::Tensor w = texel_words->forward(words.to(dtype));
-    prompt = prompt.defined() ? prompt + w : w;
-  }
-  if (prompt.defined()) t = (t.view({B, H * W, -1}) + prompt.unsqueeze(1)).view({B * H * W, -1});
-  for (auto layer = texel_mlp->begin() + 1; layer != texel_mlp->end(); ++layer) t = layer->forward(t);
-  return f + t.to(torch::kFloat).view({B, H, W, -1}).permute({0, 3, 1, 2});
+  const torch::Tensor features = torch::silu(out_norm_->forward(h));  // out.0, out.1
+  const torch::Tensor f = out_conv_->forward(features).to(torch::kFloat);
+  if (!texel_mlp) return f;
+  const torch::Tensor prompt = texel_text ? texel_text->forward(token_mean(context, context_mask).to(dtype)) : torch::Tensor();
+  return f + texel_mlp->forward(torch::cat({x.to(dtype), features.to(dtype)}, 1), noise_labels, prompt);
 }
 
 void UNetImpl::set_precision(Precision p) {

@@ -11,6 +11,9 @@
 #include <vector>
 
 #include "haar/core/precision.h"
+#include "haar/models/norm32.h"
+#include "haar/models/packed_conv.h"
+#include "haar/models/texel_mlp.h"
 
 namespace haar {
 
@@ -25,36 +28,22 @@ struct UNetOptions {
   int num_heads = 8;
   int transformer_depth = 1;
   int context_dim = 768;
-  bool quarter_log_sigma = false;  // embed ¼·ln σ (EDM) instead of raw σ (the reference)
-  // Also add the masked mean of the text tokens, through an MLP `label_emb` laid out like `time_embed`, to
-  // the σ embedding: every ResBlock then sees the prompt, not only the SpatialTransformers (the pooled
-  // text embedding of Imagen and SDXL). Off in the reference, whose weights have no label_emb.
-  bool pooled_context = false;
+  // The network is told ¼·ln σ (EDM's c_noise) instead of raw σ (the reference's); the denoiser computes
+  // it (edm::c_noise), the U-Net embeds what it is given.
+  bool quarter_log_sigma = false;
   // Groups of every GroupNorm. The reference's 32 make the 32-channel full-resolution stage of small
   // networks an instance norm: each channel is rescaled to unit variance over the map, so no nonlinear
   // path can see how much energy a latent direction carries, i.e. whether it holds noise or strand
   // detail. Fewer groups keep the channels' relative scales. Parameter shapes do not depend on it.
   int norm_groups = 32;
-  // A per-texel MLP (width 0 = none, the reference) beside the output conv: from each texel's input
-  // latent, the U-Net's last features there and ¼·ln σ, it adds to the output through a zero-initialised
-  // last layer. A texel's latent is one strand, and telling strand detail from noise at small σ is a
-  // 64-d per-strand question; the 3×3 convolutions at full resolution are too narrow for it, while a
-  // 512-wide per-texel MLP alone removes most of the noise (docs/eval/report.md, "A per-texel MLP").
+  // The per-texel MLP beside the output conv (texel_mlp.h): width 0 = none (the reference).
   int texel_mlp_width = 0;
   int texel_mlp_depth = 3;  // hidden layers
-  // Also add the masked mean of the text tokens, through a zero-initialised Linear `texel_text`, to the
-  // MLP's first hidden layer: each texel's MLP is then told the prompt directly, as a per-texel model
-  // conditioned on the texture class learns to generate that texture (docs/eval/report.md). Needs
+  // Also tell each texel's MLP the prompt: the pooled text tokens through a zero-initialised Linear
+  // `texel_text` into its first hidden layer. A texel's MLP conditioned on the texture class learns to
+  // generate that texture, while cross-attention at coarse resolutions reaches it only weakly. Needs
   // texel_mlp_width > 0.
   bool texel_mlp_text = false;
-  // Width of word embeddings (0 = none) that the text encoder appends to each token after its
-  // context_dim channels, and that only the per-texel MLP reads: their masked mean enters the MLP's first
-  // hidden layer through a zero-initialised Linear `texel_words`. Each word keeps its own vector there,
-  // unmixed by attention and LayerNorm, where the jointly trained encoder's mean token made "curtain" and
-  // "choppy" one vector. On the cpu model it did not make bangs follow (docs/eval/report.md, "Each word's own
-  // vector into the per-texel MLP …"). Needs texel_mlp_width > 0 and the transformer encoder.
-  int texel_mlp_words = 0;
-  std::int64_t condition_dim() const { return context_dim + texel_mlp_words; }  // channels of a TextCondition
 };
 
 // Reads (and finishes) a `unet:` section.
@@ -81,23 +70,25 @@ TORCH_MODULE(EmbedSequential);
 class UNetImpl : public torch::nn::Module {
  public:
   explicit UNetImpl(const UNetOptions& options);
-  // x [B, in, H, W] (H, W divisible by 2^(levels−1)); sigma [B]; context [B, L, condition_dim()];
+  // x [B, in, H, W] (H, W divisible by 2^(levels−1)) = c_in·x_σ; noise_labels [B] = c_noise(σ), what the
+  // network is told of σ (edm.h: σ itself, or ¼·ln σ with quarter_log_sigma); context [B, L, context_dim];
   // context_mask [B, L] bool (true = real token) or undefined. Returns [B, out, H, W].
-  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& sigma, const torch::Tensor& context, const torch::Tensor& context_mask = {});
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& noise_labels, const torch::Tensor& context,
+                        const torch::Tensor& context_mask = {});
   const UNetOptions& options() const { return options_; }
   void set_precision(Precision p);
 
   torch::nn::Sequential time_embed{nullptr};
-  torch::nn::Sequential label_emb{nullptr};  // only with options.pooled_context
   torch::nn::ModuleList input_blocks{nullptr}, output_blocks{nullptr};
   EmbedSequential middle_block{nullptr};
-  torch::nn::Sequential out{nullptr};
-  torch::nn::Sequential texel_mlp{nullptr};  // only with options.texel_mlp_width > 0
-  torch::nn::Linear texel_text{nullptr};     // only with options.texel_mlp_text
-  torch::nn::Linear texel_words{nullptr};    // only with options.texel_mlp_words > 0
+  torch::nn::Sequential out{nullptr};     // out.0 GroupNorm, out.1 SiLU, out.2 conv (zero-init)
+  TexelMlp texel_mlp{nullptr};            // only with options.texel_mlp_width > 0
+  torch::nn::Linear texel_text{nullptr};  // only with options.texel_mlp_text
 
  private:
   UNetOptions options_;
+  GroupNorm32 out_norm_{nullptr};  // out.0 and out.2, whose features the per-texel MLP reads too
+  PackedConv2d out_conv_{nullptr};
 };
 TORCH_MODULE(UNet);
 
@@ -105,14 +96,6 @@ TORCH_MODULE(UNet);
 // by name: its `model_ema` state dict (or `model` with use_ema = false). Strict: every key and shape must
 // match the configured U-Net; errors name the file and the key.
 void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema = true);
-
-// Mean of the real tokens of a context [B, L, D] under its padding mask [B, L] (all real when undefined):
-// [B, D] float32. The null condition's single zero token pools to zero.
-torch::Tensor pooled_context(const torch::Tensor& context, const torch::Tensor& mask);
-
-// What the per-texel MLP reads of σ: cos and sin of ¼·ln σ at octave frequencies 1, 2, 4, … [B, 16].
-constexpr int kTexelSigmaFeatures = 16;
-torch::Tensor texel_sigma_features(const torch::Tensor& sigma);
 
 // Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);

@@ -53,12 +53,6 @@ TextTransformerImpl::TextTransformerImpl(const TextTransformerOptions& o) : opti
   blocks = register_module("blocks", nn::ModuleList());
   for (int i = 0; i < o.layers; ++i) blocks->push_back(TextBlock(o.width, o.heads));
   final_norm = register_module("final_norm", nn::LayerNorm(nn::LayerNormOptions({o.width})));
-  if (o.word_width > 0) {
-    words = register_module("words", nn::Embedding(o.vocab_size, o.word_width));
-    // Unit-variance rows: distinct words start nearly orthogonal, at the scale of the LayerNormed tokens.
-    torch::NoGradGuard no_grad;
-    words->weight.normal_(0.0, 1.0);
-  }
 }
 
 TextCondition TextTransformerImpl::forward(const torch::Tensor& ids, const torch::Tensor& mask) {
@@ -70,7 +64,6 @@ TextCondition TextTransformerImpl::forward(const torch::Tensor& ids, const torch
   torch::Tensor x = token_embedding(ids) + position_embedding(torch::arange(L, ids.options().dtype(torch::kLong))).unsqueeze(0);
   for (auto& b : *blocks) x = b->as<TextBlock>()->forward(x, mask);
   x = final_norm(x);
-  if (words) x = torch::cat({x, words(ids)}, -1);
   x = x * mask.unsqueeze(-1).to(x.dtype());
   return {x, mask};
 }

@@ -17,12 +17,8 @@ struct TextTransformerOptions {
   int heads = 4;
   int max_length = 64;          // tokens, [CLS] and [SEP] included
   // Keeps the seeded initialisation instead of training jointly: a fixed random encoder whose outputs
-  // keep every word apart, where joint training lets the words the loss barely rewards drift together
-  // (texture and bangs, docs/eval/report.md).
+  // keep every word apart, where joint training lets the words the loss barely rewards drift together.
   bool frozen = false;
-  // Per-word embedding channels appended to every output token, straight from the token id (0 = none;
-  // HaarDiffusion sets it from unet.texel_mlp_words): output tokens are then [B, L, width + word_width].
-  int word_width = 0;
 };
 
 // Reads (and finishes) a `text:` section's transformer keys; vocab_size stays 0.
@@ -38,7 +34,6 @@ class TextTransformerImpl : public torch::nn::Module {
  private:
   TextTransformerOptions options_;
   torch::nn::Embedding token_embedding{nullptr}, position_embedding{nullptr};
-  torch::nn::Embedding words{nullptr};  // only with word_width > 0
   torch::nn::ModuleList blocks{nullptr};
   torch::nn::LayerNorm final_norm{nullptr};
 };

@@ -115,7 +115,7 @@ Image preview_sheet(HaarDiffusionImpl& ema, const DiffusionTrainingConfig& c, co
   std::vector<Image> cells;
   const RenderOptions ro = preview_render_options(320);
   for (std::int64_t i = 0; i < z.size(0); ++i) {
-    const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.latents, guides), device);
+    const Strands s = decode_latent_map(vae, guides, guide_latent_map(z[i], c.model.normalizer, guides), device);
     cells.push_back(render_hair(s, &head.mesh, ro));
   }
   std::vector<std::string> labels = c.preview.prompts;
@@ -151,7 +151,7 @@ WarmStart warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store)
   if (!same_tensors(named_state(*source.vae()), read_safetensors(store.vae_file())))
     throw ConfigError("init_from " + c.init_from + ": its VAE differs from " + store.vae_file() +
                       ", which encoded the latent store; encode the dataset with the source model's vae.safetensors");
-  c.model.latents = s.latents;
+  c.model.normalizer = s.normalizer;
   c.model.latent_scale = s.latent_scale;
   if (c.model.text != TextSource::Precomputed && c.model.vocab.empty()) c.model.vocab = (source.dir() / "vocab.txt").string();
   HaarDiffusion net(c.model, c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(c.model.vocab).size());
@@ -248,11 +248,9 @@ torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig&
   if (d.sigma_density == SigmaDensity::LogNormal) {
     // z = Φ⁻¹(u) = √2·erfinv(2u − 1)
     const torch::Tensor z = torch::erfinv(uu * 2 - 1) * std::sqrt(2.0);
-    return (z * d.p_std + d.p_mean).exp().to(torch::kFloat);
+    return edm::sigma_log_normal(z, d.p_mean, d.p_std).to(torch::kFloat);
   }
-  // σ = σ_d·tan((1−u)·atan(σ_max/σ_d) + u·atan(σ_min/σ_d)), the vectorised edm::sigma_cosine_interpolated.
-  const double a = std::atan(d.sigma_max / sigma_data), b = std::atan(d.sigma_min / sigma_data);
-  return ((1 - uu) * a + uu * b).tan().mul(sigma_data).to(torch::kFloat);
+  return edm::sigma_cosine_interpolated(uu, sigma_data, d.sigma_min, d.sigma_max).to(torch::kFloat);
 }
 
 std::pair<torch::Tensor, torch::Tensor> jitter_maps(const torch::Tensor& maps, const torch::Tensor& mask, const torch::Tensor& offsets,
@@ -299,7 +297,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     const torch::Tensor texels = in_scalp_latents(train.maps, mask);
     if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / texels.std().item<double>();
     if (warm.state.empty())
-      c.model.latents = c.model.normalization == LatentNormalization::Whiten
+      c.model.normalizer = c.model.normalization == LatentNormalization::Whiten
                             ? LatentNormalizer::whiten(texels, c.model.denoiser.sigma_data, c.model.whiten_floor)
                             : LatentNormalizer::scale(store.channels(), c.model.latent_scale);
   }
@@ -308,7 +306,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
                c.model.normalization == LatentNormalization::Whiten ? ", whitened" : "");
 
   const torch::Tensor prior_mean_init = c.model.prior.rank > 0 && warm.fresh_prior
-                                            ? data_mean_map(train.maps, mask, c.model.latents, P, derive_seed(c.train.seed, "diffusion/prior_mean"))
+                                            ? data_mean_map(train.maps, mask, c.model.normalizer, P, derive_seed(c.train.seed, "diffusion/prior_mean"))
                                             : torch::Tensor();
   const ConditionSource conditions(c.model, train.captions, vocab, device);
   Trainer trainer(
@@ -333,7 +331,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     // Stratified u: one draw per 1/b-wide stratum, in random order (lower variance than i.i.d.).
     const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
     const torch::Tensor sigma = training_sigmas(u, c.data, sd).to(device);
-    const torch::Tensor x = c.model.latents.normalise(x0.to(device), m.to(device));  // jittered on the CPU: only [B, C, P, P] moves
+    const torch::Tensor x = c.model.normalizer.normalise(x0.to(device), m.to(device));  // jittered on the CPU: only [B, C, P, P] moves
     return net.losses(x, torch::randn_like(x), sigma, cond, m.to(device), c.prior_only);
   };
   // What a step logs beside `loss` (the objective): its terms, when there are several.

@@ -11,12 +11,10 @@ model:
     transformer_depth: 1
     context_dim: 128
     sigma_embedding: raw
-    pooled_context: false
     norm_groups: 32
     texel_mlp_width: 512
     texel_mlp_depth: 3
     texel_mlp_text: true
-    texel_mlp_words: 0
   text:
     encoder: transformer
     vocab: vocab.txt
@@ -31,12 +29,10 @@ model:
     sigma_data: 0.5
     weighting: uniform
     min_snr_gamma: 5
-    loss_metric: normalised
   prior:
     rank: 16
     width: 256
     loss_weight: 1
-    mode: guidance
     text: own
   latents:
     guide_resolution: 32

@@ -1,10 +1,9 @@
 #pragma once
-// Best-of-N sampling: several candidate samples per prompt, keeping the one whose decoded guide strands
-// satisfy the most of what the prompt states. The model follows length from the prompt but draws
-// texture almost unconditionally (docs/eval/report.md explains why an MSE-trained denoiser gets hardly
-// any signal for it); a verifier that measures the geometry turns N× the sampling time into
-// faithfulness on whatever the caption vocabulary can state (haar/text/captions.h). Prompts that state
-// nothing the parser knows keep candidate 0.
+// Best-of-N sampling (haar_sample --candidates, opt-in): several candidate samples per prompt, keeping the
+// one whose decoded guide strands satisfy the most of what the prompt states, as measured on the
+// geometry (attributes.h). A verifier turns N× the sampling time into faithfulness on whatever the
+// caption vocabulary can state (haar/text/captions.h). Prompts that state nothing the parser knows
+// keep candidate 0.
 #include <torch/torch.h>
 
 #include <cstdint>
@@ -28,9 +27,8 @@ std::size_t best_candidate(const CaptionAttributes& said, const std::vector<Hair
 
 // sample_latents for rows (cond row i, prompts[i], noise_ids[i]) with candidates_for(prompts[i]) draws each;
 // candidates are decoded on `guides` and measured on `head`. Returns the kept normalised latents
-// [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index. Attribute and texture
-// guidance in `options` steer each row toward what its prompt states (with the model's decoder and the
-// guides' mask unless given).
+// [N, C, P, P]; `chosen`, when given, receives each row's kept candidate index. With candidates = 1 it is
+// sample_latents itself.
 torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, const std::vector<std::string>& prompts,
                              const std::vector<std::uint64_t>& noise_ids, const GenerateOptions& options, int candidates, const Head& head,
                              const ScalpMap& guides, const SampleProgressFn& progress = {}, std::vector<int>* chosen = nullptr);

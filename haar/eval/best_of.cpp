@@ -1,4 +1,4 @@
-#include "haar/diffusion/best_of.h"
+#include "haar/eval/best_of.h"
 
 #include <spdlog/spdlog.h>
 
@@ -39,15 +39,7 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
     throw ShapeError("sample_best_of: " + std::to_string(prompts.size()) + " prompts and " + std::to_string(cond.batch()) + " conditions for " +
                      std::to_string(rows) + " noise ids");
   if (chosen) chosen->assign(rows, 0);
-  GenerateOptions o = options;
-  if (o.guidance.active() && !o.guidance.mask.defined()) o.guidance.mask = scalp_mask(guides);
-  if (o.texture.active() && !o.texture.vae) {
-    o.texture.vae = model.vae();
-    o.texture.latents = model.config().latents;
-    o.texture.mask = scalp_mask(guides);
-  }
-  const torch::Tensor allowed = o.guidance.active() || o.texture.active() ? allowed_classes(prompts) : torch::Tensor();
-  if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, o, progress, {}, allowed);
+  if (candidates == 1) return sample_latents(*model.net(), cond, noise_ids, options, progress);
 
   // Candidate c of row r is draw first[r] + c.
   std::vector<CaptionAttributes> said;
@@ -64,7 +56,7 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
   first.push_back(static_cast<std::int64_t>(ids.size()));
   const torch::Tensor source_rows = torch::tensor(source, torch::kLong);
   const TextCondition all = select_rows(cond, source_rows.to(cond.context.device()));
-  const torch::Tensor z = sample_latents(*model.net(), all, ids, o, progress, {}, allowed.defined() ? allowed.index_select(0, source_rows) : allowed);
+  const torch::Tensor z = sample_latents(*model.net(), all, ids, options, progress);
 
   torch::NoGradGuard no_grad;
   const HeadLandmarks landmarks = head_landmarks(head);
@@ -76,7 +68,7 @@ torch::Tensor sample_best_of(DiffusionModel& model, const TextCondition& cond, c
       std::vector<HairAttributes> measured;
       for (std::int64_t c = 0; c < n; ++c) {
         const torch::Tensor zc = z[first[r] + c];
-        const Strands s = decode_latent_map(*model.vae(), guides, guide_latent_map(zc, model.config().latents, guides), model.device());
+        const Strands s = decode_latent_map(*model.vae(), guides, guide_latent_map(zc, model.config().normalizer, guides), model.device());
         measured.push_back(measure_attributes(s, head, landmarks));
         spdlog::debug("best of {}: \"{}\" candidate {}: length {}, texture {}, bangs {}", n, prompts[r], c, to_string(measured.back().length),
                       to_string(measured.back().texture), to_string(measured.back().bangs));
