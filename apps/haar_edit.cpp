@@ -73,11 +73,11 @@ int main(int argc, char** argv) {
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--config", config_path, "Edit defaults (YAML, `edit:` section)")->capture_default_str();
   app.add_option("--alphas", alphas, "Comma list of interpolation weights (default from the config: 0,0.25,0.5,0.75,1)");
-  app.add_option("--inversion-steps", inversion_steps, "Textual-inversion steps (config default 300)")->check(CLI::PositiveNumber)->default_str("");
-  app.add_option("--finetune-steps", finetune_steps, "Fine-tuning steps (config default 600)")->check(CLI::NonNegativeNumber)->default_str("");
+  app.add_option("--inversion-steps", inversion_steps, "Textual-inversion steps (config default 300)")->check(CLI::Range(1, 1000000))->default_str("");
+  app.add_option("--finetune-steps", finetune_steps, "Fine-tuning steps (config default 600)")->check(CLI::Range(0, 1000000))->default_str("");
   app.add_flag("--no-finetune", no_finetune, "Skip stage 2 (fine-tuning)");
   app.add_option("--steps", steps, "Sampling steps (config default 50)")->check(CLI::Range(1, 1000))->default_str("");
-  app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)")->default_str("");
+  app.add_option("--cfg", cfg, "Guidance scale (config default 1.5)")->default_str("")->check(finite_number());
   std::string sampler, start;
   app.add_option("--sampler", sampler, "Sampler of the α walk (config default euler; the reference: euler_a with --start noise)")
       ->check(CLI::IsMember({"euler_a", "euler", "heun", "dpmpp_2m"}));

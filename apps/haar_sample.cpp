@@ -142,7 +142,7 @@ int main(int argc, char** argv) {
     g.sampler = so;
     g.batch = batch;
     std::int64_t draws = 0;
-    for (const auto& l : labels) draws += candidates > 1 ? candidates_for(l, candidates) : 1;
+    for (const auto& l : labels) draws += candidates_for(l, candidates);
     Progress bar("denoise", draws * evaluations_per_sample(so.sampler, steps));
     const auto on_progress = [&](std::int64_t done, std::int64_t) { bar.set(done); };
     std::vector<int> chosen(labels.size(), 0);

@@ -37,7 +37,7 @@
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/generate.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/diffusion/sampling.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head_config.h"
@@ -92,7 +92,7 @@ struct TexelDenoiserImpl : torch::nn::Module {
   // y [N, C], sigma [N], cond [N, K] or undefined
   torch::Tensor forward(const torch::Tensor& y, const torch::Tensor& sigma, const torch::Tensor& cond = {}) {
     const torch::Tensor s = sigma.unsqueeze(1);
-    std::vector<torch::Tensor> in = {edm::c_in(s, sigma_data) * y, texel_sigma_features(sigma)};
+    std::vector<torch::Tensor> in = {edm::c_in(s, sigma_data) * y, texel_sigma_features(edm::c_noise(sigma, edm::NoiseEmbedding::QuarterLogSigma))};
     if (cond.defined()) in.push_back(cond);
     return edm::c_skip(s, sigma_data) * y + edm::c_out(s, sigma_data) * net->forward(torch::cat(in, 1));
   }

@@ -13,7 +13,7 @@
 #include "haar/core/config.h"
 #include "haar/core/paths.h"
 #include "haar/core/runtime.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/models/module_state.h"
 #include "haar/models/unet.h"
 #include "op_profile.h"

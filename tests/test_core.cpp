@@ -16,6 +16,7 @@
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
 #include "haar/core/safetensors.h"
+#include "haar/core/utf8.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -58,6 +59,43 @@ TEST_CASE("config: missing, mistyped and out-of-range values", "[core][config]")
   CHECK_THROWS_WITH(cfg.get<int>("required"), Catch::Contains("required: missing required key"));
 }
 
+TEST_CASE("config: a key without a value and a key given twice are errors, not silent defaults", "[core][config]") {
+  // `normalise: ~` used to read as if the key were absent, and the second `a:` was ignored.
+  auto cfg = ConfigReader::from_string("a: ~\nb:\nc: 3\n", "n.yaml");
+  CHECK_THROWS_WITH(cfg.get<int>("a", 1), Catch::Contains("n.yaml:1: a: has no value"));
+  CHECK_THROWS_WITH(cfg.get<std::string>("b", "x"), Catch::Contains("n.yaml:2: b: has no value"));
+  CHECK_THROWS_WITH(cfg.get<int>("a"), Catch::Contains("n.yaml:1: a: has no value"));
+  CHECK(cfg.get<int>("c", 1) == 3);
+  CHECK(cfg.get<int>("d", 7) == 7);  // absent: the default
+  // A section with every key commented out is an empty section.
+  CHECK_NOTHROW(ConfigReader::from_string("s:\n  # k: 1\n", "s.yaml").section("s").finish());
+  CHECK_THROWS_WITH(ConfigReader::from_string("a: 1\nb: 2\na: 3\n", "d.yaml"),
+                    Catch::Contains("d.yaml:3: a: duplicate key (first given on line 1)"));
+  CHECK_THROWS_WITH(ConfigReader::from_string("m:\n  x: 1\n  x: 2\n", "d.yaml"), Catch::Contains("d.yaml:3: m.x: duplicate key"));
+}
+
+TEST_CASE("invalid_utf8_offset finds the first byte that is not well-formed UTF-8", "[core]") {
+  CHECK(!invalid_utf8_offset("long wavy hair"));
+  CHECK(!invalid_utf8_offset("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x92\x87"));  // é € 💇
+  CHECK(invalid_utf8_offset("long \xff hair") == std::optional<std::size_t>(5));
+  CHECK(invalid_utf8_offset("\xc3") == std::optional<std::size_t>(0));              // truncated
+  CHECK(invalid_utf8_offset("a\xc0\xaf") == std::optional<std::size_t>(1));        // overlong '/'
+  CHECK(invalid_utf8_offset("\xed\xa0\x80") == std::optional<std::size_t>(0));    // a UTF-16 surrogate
+  CHECK(invalid_utf8_offset("\xf4\x90\x80\x80") == std::optional<std::size_t>(0));  // above U+10FFFF
+  CHECK(invalid_utf8_offset("ok\xe2\x82") == std::optional<std::size_t>(2));
+}
+
+TEST_CASE("config: a retired key is accepted at the value that remains and refused otherwise", "[core][config]") {
+  auto ok = ConfigReader::from_string("old: false\nnew: 1\n", "r.yaml");
+  ok.retired("old", "false", "old was removed");
+  ok.retired("absent", "false", "absent was removed");
+  CHECK(ok.get<int>("new") == 1);
+  CHECK_NOTHROW(ok.finish());
+  CHECK(ok.resolved_yaml().find("old") == std::string::npos);
+  auto bad = ConfigReader::from_string("old: true\n", "r.yaml");
+  CHECK_THROWS_WITH(bad.retired("old", "false", "old was removed"), "r.yaml:1: old: old was removed");
+}
+
 TEST_CASE("config: YAML syntax errors and non-mapping roots are ConfigErrors", "[core][config]") {
   CHECK_THROWS_AS(ConfigReader::from_string("a: [1, 2\n", "bad.yaml"), ConfigError);
   CHECK_THROWS_WITH(ConfigReader::from_string("- 1\n- 2\n", "list.yaml"), Catch::Contains("list.yaml:1"));
@@ -84,6 +122,12 @@ TEST_CASE("atomic file leaves nothing behind on failure", "[core][io]") {
   for (auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
   CHECK(files == 1);  // no temporary left over
   CHECK_THROWS_AS(write_file_atomic("/proc/haar-nope/x", [](std::ostream& o) { o << 1; }), IoError);
+  // A directory as the target names the mistake (it used to read "cannot move temporary file into place: Success").
+  CHECK_THROWS_WITH(write_file_atomic(dir, [](std::ostream& o) { o << 1; }), Catch::Contains("is a directory; give a file name"));
+  CHECK_THROWS_WITH(write_path_atomic(dir, [](const fs::path& tmp) { std::ofstream(tmp) << 1; }), Catch::Contains("is a directory"));
+  files = 0;
+  for (auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  CHECK(files == 1);
 }
 
 TEST_CASE("derived seeds are stable and independent", "[core][rng]") {
@@ -212,6 +256,12 @@ TEST_CASE("safetensors rejects truncated and malformed files", "[core][safetenso
                                                    "b":{"dtype":"F32","shape":[2],"data_offsets":[4,12]}})")),
                     Catch::Contains("overlap"));
   CHECK_THROWS_AS(read_safetensors(dir / "missing.safetensors"), IoError);
+  // Bytes after the last tensor (or a hole the header does not explain) are refused, not ignored.
+  CHECK_THROWS_WITH(read_safetensors(with_header(R"({"w":{"dtype":"F32","shape":[4],"data_offsets":[0,16]}})")),
+                    Catch::Contains("accounts for 16 of the 64 data bytes"));
+  write_text(dir / "tail.safetensors", bytes + "extra");
+  CHECK_THROWS_WITH(read_safetensors(dir / "tail.safetensors"), Catch::Contains("appended"));
+  CHECK_NOTHROW(read_safetensors(with_header(R"({"w":{"dtype":"F32","shape":[16],"data_offsets":[0,64]}})")));
 }
 
 TEST_CASE("exception types map to documented exit codes", "[core][app]") {
@@ -251,6 +301,17 @@ TEST_CASE("prior flags: the model's sampling values where not given, refused for
                     Catch::Contains("--prior-sigma-min") && Catch::Contains("no prior mean"));
   CHECK_THROWS_WITH(resolve("--prior-cfg 2", std::nullopt, 0.0, false), Catch::Contains("--prior-cfg"));
   CHECK_THROWS_AS(resolve("--prior-sigma-min -1", std::nullopt, 0.0, true), CLI::ValidationError);
+  // NaN and infinities are refused at parsing, not after sampling (CLI::Range lets NaN through).
+  for (const char* bad : {"--prior-cfg nan", "--prior-cfg inf", "--prior-sigma-min nan", "--prior-cfg -inf"}) {
+    INFO(bad);
+    CHECK_THROWS_AS(resolve(bad, 1.0, 0.0, true), CLI::ValidationError);
+  }
+  CLI::App app;
+  double cfg = 0;
+  add_cfg_option(app, cfg);
+  CHECK_THROWS_WITH(app.parse("--cfg nan", false), Catch::Contains("not a finite number"));
+  CHECK_NOTHROW(app.parse("--cfg 2.5", false));
+  CHECK(cfg == 2.5);
 }
 
 TEST_CASE("device selection", "[core][runtime]") {

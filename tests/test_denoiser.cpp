@@ -69,3 +69,19 @@ TEST_CASE("prior mean: a fresh one starts at its mean map, and its loss averages
   const double expected = (target - m).select(2, 0).select(2, 0).pow(2).sum().item<double>() / (2 * 4 * 64);
   CHECK(haar::prior_mean_loss(target, m, mask).item<double>() == Approx(expected).epsilon(1e-5));
 }
+
+TEST_CASE("a model.yaml written before the redesign loads, and one that needs a removed option says so", "[diffusion][config]") {
+  const std::string base =
+      "unet: {in_channels: 4, out_channels: 4, model_channels: 32, channel_mult: [1, 2], attention_resolutions: [2], num_heads: 4, "
+      "context_dim: 16, pooled_context: false, texel_mlp_words: 0}\ntext: {width: 16, layers: 1, heads: 2}\n";
+  const auto config = [&](const std::string& rest) {
+    return haar::read_diffusion_model_config(haar::ConfigReader::from_string(base + rest, "m.yaml"));
+  };
+  CHECK_NOTHROW(config("denoiser: {loss_metric: normalised}\nprior: {rank: 2, mode: guidance}\n"));
+  CHECK_THROWS_WITH(config("denoiser: {loss_metric: latent}\n"), Catch::Contains("m.yaml") && Catch::Contains("denoiser.loss_metric") &&
+                                                                     Catch::Contains("issue 37"));
+  CHECK_THROWS_WITH(config("prior: {rank: 2, mode: centred}\n"), Catch::Contains("prior.mode") && Catch::Contains("issue 37"));
+  // Written by this version, the keys are gone.
+  const std::string yaml = haar::diffusion_model_yaml(config(""));
+  for (const char* key : {"pooled_context", "texel_mlp_words", "loss_metric", "mode:"}) CHECK(yaml.find(key) == std::string::npos);
+}

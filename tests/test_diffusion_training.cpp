@@ -17,7 +17,7 @@
 #include "haar/data/latent_store.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/edit.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/diffusion/generate.h"
 #include "haar/diffusion/hairstyle_files.h"
 #include "haar/diffusion/upsample.h"
@@ -130,6 +130,8 @@ TEST_CASE("train_diffusion → haar_sample pipeline at toy size", "[diffusion][t
   CHECK(model.config().guide_resolution == 8);
   CHECK(model.cfg_scale() == 2.5);  // the previews' guidance, stored with the model
   CHECK_THROWS_AS(model.encode({"  "}), haar::ConfigError);
+  // Invalid UTF-8 is refused before any work (it used to fail in the JSON writer after sampling).
+  CHECK_THROWS_WITH(model.encode({"long \xff hair"}), Catch::Contains("not valid UTF-8 (byte 5)"));
   const haar::TextCondition c = model.encode({"long wavy hair", "short hair"});
   CHECK(c.context.size(0) == 2);
   CHECK(c.dim() == 32);
@@ -674,8 +676,8 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
 TEST_CASE("haar_eval replaces only its own part of a curated report.md", "[diffusion][eval]") {
   const std::string begin = haar::kReportBegin, end = haar::kReportEnd;
   // A new or generated-only file becomes the generated text between the markers.
-  CHECK(haar::splice_generated_report("", "tables\n") == begin + "\ntables\n" + end + "\n");
-  CHECK(haar::splice_generated_report("# old tables\n", "new\n") == begin + "\nnew\n" + end + "\n");
+  CHECK(haar::splice_generated_report("", "tables\n") == "# haar_eval report\n\n" + begin + "\ntables\n" + end + "\n");
+  CHECK(haar::splice_generated_report("# old tables\n", "new\n") == "# haar_eval report\n\n" + begin + "\nnew\n" + end + "\n");
   // A curated file keeps everything outside the markers, byte for byte.
   const std::string curated = "# Report\n\nSummary.\n\n" + begin + "\nold tables\n" + end + "\n\n## Hand-written section\n";
   const std::string once = haar::splice_generated_report(curated, "new tables\n");

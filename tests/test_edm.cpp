@@ -3,7 +3,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 
 using namespace haar::edm;
 

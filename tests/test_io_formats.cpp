@@ -78,7 +78,7 @@ std::string read_bytes(const fs::path& p) {
 Strands ragged_strands() {
   auto rng = haar::make_rng(7, "test/io/ragged");
   std::uniform_real_distribution<float> u(-1.f, 1.f);
-  const float scales[] = {1.f, 1e-3f, 1e6f, 3.7e-30f, 0.25f};
+  const float scales[] = {1.f, 1e-3f, 9.75f, 3.7e-30f, 0.25f};  // readers refuse |x| > 10 m
   Strands s;
   std::size_t which = 0;
   for (std::size_t n : {2u, 5u, 100u, 17u, 3u}) {
@@ -266,26 +266,26 @@ TEST_CASE("cyHair reads default segments, skips per-point arrays, checks counts"
   };
   // No segments array: 2 strands of default 3 segments, followed by thickness and colour arrays.
   std::string b = header(2, 8, 2 | 4 | 16, 3);
-  for (int i = 0; i < 24; ++i) append<float>(b, static_cast<float>(i));
+  for (int i = 0; i < 24; ++i) append<float>(b, 0.25f * static_cast<float>(i));
   for (int i = 0; i < 8; ++i) append<float>(b, 0.5f);
   for (int i = 0; i < 24; ++i) append<float>(b, 0.9f);
   write_bytes(tmp / "def.hair", b);
   Strands s = haar::read_hair(tmp / "def.hair");
   REQUIRE(s.num_strands() == 2);
   CHECK(s.uniform_size() == 4);
-  CHECK(s.strand(1)(3, 2) == 23.f);
+  CHECK(s.strand(1)(3, 2) == 5.75f);
 
   // Segments array with a 0-segment (1-point) strand, which is dropped.
   std::string g = header(3, 6, 1 | 2, 0);
   append_all<std::uint16_t>(g, {2, 0, 1});
-  for (int i = 0; i < 18; ++i) append<float>(g, static_cast<float>(i));
+  for (int i = 0; i < 18; ++i) append<float>(g, 0.25f * static_cast<float>(i));
   write_bytes(tmp / "seg.hair", g);
   haar::ReadReport report;
   s = haar::read_hair(tmp / "seg.hair", &report);
   CHECK(report.dropped_empty == 1);
   REQUIRE(s.num_strands() == 2);
   CHECK(s.strand_size(1) == 2);
-  CHECK(s.strand(1)(0, 0) == 12.f);
+  CHECK(s.strand(1)(0, 0) == 3.f);
 
   std::string bad = header(3, 7, 1 | 2, 0);
   append_all<std::uint16_t>(bad, {2, 0, 1});
@@ -364,7 +364,7 @@ TEST_CASE("big-endian binary PLY with double coordinates and a face list", "[io]
       "element face 2\nproperty list uchar int vertex_indices\nelement edge 2\nproperty ushort vertex1\n"
       "property ushort vertex2\nend_header\n";
   for (int v = 0; v < 4; ++v)
-    for (int c = 0; c < 3; ++c) append_be<double>(b, v * 10.0 + c);
+    for (int c = 0; c < 3; ++c) append_be<double>(b, v * 1.0 + c * 0.1);
   append_be<std::uint8_t>(b, 3);  // face 0: triangle
   for (std::int32_t i : {0, 1, 2}) append_be(b, i);
   append_be<std::uint8_t>(b, 0);  // face 1: empty list
@@ -374,8 +374,8 @@ TEST_CASE("big-endian binary PLY with double coordinates and a face list", "[io]
   const Strands s = haar::read_hair(tmp / "be.ply", &report);
   REQUIRE(s.num_strands() == 1);
   REQUIRE(s.strand_size(0) == 3);
-  CHECK(s.strand(0)(0, 0) == 20.f);
-  CHECK(s.strand(0)(2, 2) == 2.f);
+  CHECK(s.strand(0)(0, 0) == 2.f);
+  CHECK(s.strand(0)(2, 2) == Approx(0.2f));
   CHECK(report.unused_vertices == 1);
 }
 
@@ -405,6 +405,34 @@ TEST_CASE("OBJ polylines from other tools: segments, negative indices, other sta
   CHECK(contains(read_error(tmp / "mesh.obj"), "no 'l' polylines"));
   write_bytes(tmp / "inf.obj", "v 0 inf 0\nv 1 1 1\nl 1 2\n");
   CHECK(contains(read_error(tmp / "inf.obj"), "NaN or Inf"));
+}
+
+TEST_CASE("readers refuse coordinates that are not positions in metres, naming the strand and the point", "[io]") {
+  // A flipped exponent bit turns a coordinate into 3.4e38; whatever sized its work by the extent then ran out of memory.
+  TempDir tmp("geometry");
+  Strands s = uniform_strands(3, 4);
+  for (const char* name : {"huge.data", "huge.hair", "huge.bin", "huge.ply", "huge.obj"}) {
+    INFO(name);
+    Strands bad = s;
+    bad.raw_points()[3 * (1 * 4 + 2) + 1] = 3.4e38f;  // strand 1, point 2, y
+    haar::write_hair(tmp / name, bad);
+    const std::string e = read_error(tmp / name);
+    CHECK(contains(e, name));
+    CHECK(contains(e, "strand 1, point 2: coordinate 3.4e+38 is not a position in metres"));
+  }
+  Strands cm = s;
+  for (float& v : cm.raw_points()) v *= 100.0f;
+  cm.raw_points()[0] = 150.0f;
+  haar::write_hair(tmp / "cm.data", cm);
+  CHECK(contains(read_error(tmp / "cm.data"), "centimetres? divide by 100"));
+  Strands mm = s;
+  mm.raw_points()[0] = 1700.0f;
+  haar::write_hair(tmp / "mm.data", mm);
+  CHECK(contains(read_error(tmp / "mm.data"), "millimetres? divide by 1000"));
+  write_bytes(tmp / "nan.obj", "v 0 0 0\nv 1 nan 1\nl 1 2\n");
+  CHECK_THROWS_AS(haar::read_hair(tmp / "nan.obj"), haar::IoError);
+  haar::write_hair(tmp / "ok.data", s);
+  CHECK_NOTHROW(haar::read_hair(tmp / "ok.data"));
 }
 
 TEST_CASE("USD ascii BasisCurves", "[io]") {

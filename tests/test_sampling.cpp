@@ -4,7 +4,7 @@
 #include <map>
 
 #include "haar/core/error.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/diffusion/sampling.h"
 #include "haar/train/diffusion_training.h"
 

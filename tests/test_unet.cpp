@@ -5,6 +5,7 @@
 
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/runtime.h"
 #include "haar/models/attention.h"
 #include "haar/models/module_state.h"
 #include "haar/models/norm32.h"
@@ -147,8 +148,8 @@ TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the refer
   CHECK((y2[0] - (y - base)[0]).abs().max().item<float>() > 1e-4f);
   CHECK((y2[1] - (y - base)[1]).abs().max().item<float>() < 1e-5f);
 
-  // Octave features of ¼·ln σ: at σ = 1 every cos is 1 and every sin 0; at σ = e⁴ the k-th pair is (cos 2^k, sin 2^k).
-  const torch::Tensor f = haar::texel_sigma_features(torch::tensor({1.f, static_cast<float>(std::exp(4.0))}));
+  // Octave features of q = ¼·ln σ: at σ = 1 (q = 0) every cos is 1 and every sin 0; at σ = e⁴ (q = 1) the k-th pair is (cos 2^k, sin 2^k).
+  const torch::Tensor f = haar::texel_sigma_features(torch::tensor({0.f, 1.f}));
   CHECK(f.sizes() == torch::IntArrayRef({2, haar::kTexelSigmaFeatures}));
   CHECK(f[0].slice(0, 0, 8).sum().item<float>() == Approx(8.f));
   CHECK(f[0].slice(0, 8).abs().max().item<float>() < 1e-6f);
@@ -161,8 +162,7 @@ TEST_CASE("texel_mlp adds a zero-initialised per-texel MLP that leaves the refer
   CHECK(haar::UNetOptions{}.texel_mlp_width == 0);  // the paper config keeps the reference's 859,866,624 parameters
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_depth: 0\n", "u.yaml")),
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_depth"));
-  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("texel_mlp_width: 8\nsigma_embedding: quarter_log\n", "u.yaml")),
-                    Catch::Contains("u.yaml") && Catch::Contains("sigma_embedding: raw"));
+
 }
 
 TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a zero-initialised Linear", "[unet]") {
@@ -209,6 +209,22 @@ TEST_CASE("texel_mlp_text tells the per-texel MLP the pooled prompt through a ze
                     Catch::Contains("u.yaml") && Catch::Contains("texel_mlp_text") && Catch::Contains("texel_mlp_width"));
 }
 
+TEST_CASE("restore_state refuses a tensor whose dtype is not the module's", "[unet]") {
+  // A safetensors entry relabelled F32 → I32 has the same byte size; loading it as numbers gave a hairstyle
+  // 4.6e8 m long.
+  haar::UNet unet(tiny());
+  haar::TensorMap state = haar::named_state(*unet);
+  const std::string name = state.begin()->first;
+  state[name] = state[name].view(torch::kInt32);
+  CHECK_THROWS_WITH(haar::restore_state(*unet, state, "", "relabelled.safetensors"),
+                    Catch::Contains("relabelled.safetensors") && Catch::Contains(name) && Catch::Contains("Int") &&
+                        Catch::Contains("Float"));
+  CHECK_NOTHROW(haar::restore_state(*unet, haar::named_state(*unet), "", "same.safetensors"));
+  haar::TensorMap doubles = haar::named_state(*unet);
+  for (auto& [n, t] : doubles) t = t.to(torch::kDouble);
+  CHECK_NOTHROW(haar::restore_state(*unet, doubles, "", "f64.safetensors"));  // floating types convert
+}
+
 TEST_CASE("restore_state_keeping_new copies a smaller model's tensors and refuses more than added modules", "[unet]") {
   haar::UNetOptions o = tiny();
   torch::manual_seed(6);
@@ -244,6 +260,11 @@ TEST_CASE("sigma embedding is cos first, with the reference frequencies", "[unet
   CHECK(o.model_channels == 64);
   CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("channel_mult: [1, 3]\nmodel_channels: 40\n", "u.yaml")),
                     Catch::Contains("multiple of 32"));
+  // Size keys are bounded on read: a mutated model.yaml must not ask LibTorch for terabytes.
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("channel_mult: [1000000000, 2, 4]\n", "u.yaml")),
+                    Catch::Contains("u.yaml") && Catch::Contains("channel_mult") && Catch::Contains("[1, 64]"));
+  CHECK_THROWS_WITH(haar::read_unet_options(haar::ConfigReader::from_string("attention_resolutions: [0]\n", "u.yaml")),
+                    Catch::Contains("attention_resolutions"));
 }
 
 TEST_CASE("a checkpoint laid out like haar_diffusion.pth loads by name into the U-Net", "[unet][checkpoint]") {
@@ -309,7 +330,13 @@ TEST_CASE("bf16 inference: float32 output close to fp32, norms kept in fp32, nam
   CHECK(y16.sizes() == y32.sizes());
   const double rel = (y16 - y32).norm().item<double>() / y32.norm().item<double>();
   INFO("relative error " << rel);
-  CHECK(rel < 3e-2);
+  if (haar::cpu_bf16_accumulates_in_fp32()) {
+    CHECK(rel < 3e-2);
+  } else {
+    // Without AVX512-BF16 / AMX, LibTorch's CPU bf16 products sum in bf16 (haar_sample warns): measured 0.095 here.
+    WARN("this CPU sums bf16 products in bf16: checking the looser bound 0.15 instead of 0.03");
+    CHECK(rel < 0.15);
+  }
   CHECK(rel > 0);  // it really ran in bf16
   CHECK(unet->named_parameters().keys() == names);
   for (const auto& p : unet->named_parameters()) {
@@ -390,7 +417,7 @@ TEST_CASE("bf16 U-Net: packing changes nothing but speed, and reloaded weights a
   const torch::Tensor reloaded = unet->forward(x, s, ctx);
   const double rel = (reloaded - other32).norm().item<double>() / other32.norm().item<double>();
   INFO("relative error to the reloaded weights' fp32 output " << rel);
-  CHECK(rel < 3e-2);
+  CHECK(rel < (haar::cpu_bf16_accumulates_in_fp32() ? 3e-2 : 0.15));  // bf16 sums: see "bf16 inference" above
 }
 
 TEST_CASE("cross-attention equals softmax(QKᵀ/√d)·V per head, with masked keys left out", "[unet]") {

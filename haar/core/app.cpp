@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "haar/core/error.h"
@@ -9,6 +10,16 @@
 #include "haar/core/runtime.h"
 
 namespace haar {
+
+CLI::Validator finite_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v)) return "'" + text + "' is not a finite number";
+        return {};
+      },
+      "", "finite");
+}
 namespace {
 
 // LibTorch messages carry a multi-line backtrace; users need the first line.
@@ -24,7 +35,7 @@ void add_training_options(CLI::App& app, TrainingFlags& f, const std::string& co
   app.add_option("--config", f.config, config_help)->required();
   app.add_option("--out", f.out, out_help)->capture_default_str();
   app.add_option("--data", f.dataset, data_help);
-  app.add_option("--steps", f.steps, "Overrides train.steps")->check(CLI::PositiveNumber);
+  app.add_option("--steps", f.steps, "Overrides train.steps")->check(CLI::Range(std::int64_t{1}, std::int64_t{1000000000}));
   app.add_flag("--resume", f.resume, "Continue the run in --out from its newest checkpoint");
 }
 
@@ -39,7 +50,7 @@ namespace {
 
 // A scale whose default is the model's own (model.yaml `sampling`), so the help shows no number.
 CLI::Option* add_model_scale_option(CLI::App& app, const std::string& name, double& value, const std::string& help) {
-  return app.add_option(name, value, help)->default_str("");
+  return app.add_option(name, value, help)->default_str("")->check(finite_number());
 }
 
 }  // namespace

@@ -28,6 +28,8 @@ struct TrainingFlags {
 };
 void add_training_options(CLI::App& app, TrainingFlags& flags, const std::string& config_help, const std::string& out_help,
                           const std::string& data_help);
+// Refuses NaN and ±inf, which CLI::Range lets through (every comparison with NaN is false).
+CLI::Validator finite_number();
 // --precision fp32|bf16 of the tools that run the U-Net (unet.h Precision).
 void add_precision_option(CLI::App& app, std::string& precision);
 // --cfg of the tools that sample. Not given (count() == 0), it means the model's own scale

@@ -19,6 +19,9 @@ fs::path make_temp_name(const fs::path& target) {
 }
 
 void ensure_parent(const fs::path& target) {
+  std::error_code dir_ec;
+  if (fs::is_directory(target, dir_ec))
+    throw IoError(target.string() + ": is a directory; give a file name (e.g. " + (target / "out.png").string() + ")");
   const fs::path parent = target.parent_path();
   if (parent.empty()) return;
   std::error_code ec;
@@ -30,8 +33,9 @@ void rename_onto(const fs::path& from, const fs::path& to) {
   std::error_code ec;
   fs::rename(from, to, ec);
   if (ec) {
+    const std::string why = ec.message();  // before remove() reuses ec
     fs::remove(from, ec);
-    throw IoError(to.string() + ": cannot move temporary file into place: " + ec.message());
+    throw IoError(to.string() + ": cannot move temporary file into place: " + why);
   }
 }
 

@@ -27,6 +27,27 @@ std::string to_text(const T& v) {
   return os.str();
 }
 
+// Throws for the first mapping key that appears twice (yaml-cpp keeps both and lookups see only the first,
+// so the second would be ignored without a word).
+void reject_duplicate_keys(const YAML::Node& node, const std::string& source, const std::string& prefix) {
+  if (node.IsSequence()) {
+    for (const auto& item : node) reject_duplicate_keys(item, source, prefix);
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::vector<std::pair<std::string, int>> seen;
+  for (const auto& kv : node) {
+    const std::string key = kv.first.Scalar();
+    const int line = kv.first.Mark().line + 1;
+    for (const auto& [k, first] : seen)
+      if (k == key)
+        throw ConfigError(source + ":" + std::to_string(line) + ": " + prefix + key + ": duplicate key (first given on line " +
+                          std::to_string(first) + "); keep one of them");
+    seen.emplace_back(key, line);
+    reject_duplicate_keys(kv.second, source, prefix + key + ".");
+  }
+}
+
 }  // namespace
 
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -75,6 +96,7 @@ ConfigReader ConfigReader::from_string(const std::string& yaml, const std::strin
   }
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   if (!root.IsMap()) throw ConfigError(source_name + ":1: the top level must be a mapping of keys to values");
+  reject_duplicate_keys(root, source_name, "");
   auto state = std::make_shared<State>();
   state->source = source_name;
   state->resolved = YAML::Node(YAML::NodeType::Map);
@@ -92,6 +114,12 @@ ConfigReader ConfigReader::from_file(const std::filesystem::path& path) {
 ConfigReader ConfigReader::empty(const std::string& source_name) { return from_string("{}", source_name); }
 
 bool ConfigReader::has(const std::string& key) const { return node_.IsMap() && node_[key].IsDefined(); }
+
+void ConfigReader::retired(const std::string& key, const std::string& kept, const std::string& why) {
+  const YAML::Node n = lookup(key);
+  if (!n.IsDefined()) return;
+  if (!n.IsScalar() || n.Scalar() != kept) fail(key, why);
+}
 
 YAML::Node ConfigReader::lookup(const std::string& key) const {
   used_->push_back(key);
@@ -154,7 +182,8 @@ T ConfigReader::convert(const std::string& key, const YAML::Node& n) const {
 template <class T>
 T ConfigReader::get(const std::string& key) {
   const YAML::Node n = lookup(key);
-  if (!n.IsDefined() || n.IsNull()) fail(key, "missing required key");
+  if (!n.IsDefined()) fail(key, "missing required key");
+  if (n.IsNull()) fail(key, "has no value (~ or nothing after the colon); give one");
   T v = convert<T>(key, n);
   resolved_[key] = v;
   return v;
@@ -163,7 +192,10 @@ T ConfigReader::get(const std::string& key) {
 template <class T>
 T ConfigReader::get(const std::string& key, const T& fallback) {
   const YAML::Node n = lookup(key);
-  T v = (!n.IsDefined() || n.IsNull()) ? fallback : convert<T>(key, n);
+  // `key: ~` or `key:` alone is not the default: it would silently run something other than what the file
+  // appears to say.
+  if (n.IsDefined() && n.IsNull()) fail(key, "has no value (~ or nothing after the colon); give one, or delete the line for the default");
+  T v = n.IsDefined() ? convert<T>(key, n) : fallback;
   resolved_[key] = v;
   return v;
 }

@@ -39,6 +39,9 @@ class ConfigReader {
   std::string get_choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices);
 
   bool has(const std::string& key) const;
+  // A key that a later version removed: accepted and ignored when its value is `kept` (the behaviour
+  // that remains, which files written before the removal spell out), refused with `why` otherwise.
+  void retired(const std::string& key, const std::string& kept, const std::string& why);
   // Sub-mapping; a missing optional section reads as empty (all defaults).
   ConfigReader section(const std::string& key, bool required = false);
 

@@ -9,12 +9,12 @@
 #include <thread>
 #include <vector>
 
+#include "haar/core/runtime.h"
+
 namespace haar {
 
 // `requested` threads, or all cores for 0.
-inline int worker_threads(int requested) {
-  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
+inline int worker_threads(int requested) { return requested > 0 ? requested : hardware_threads(); }
 
 template <class T, class Produce, class Consume>
 void parallel_ordered(std::size_t n, int threads, Produce produce, Consume consume) {

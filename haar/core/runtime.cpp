@@ -1,5 +1,6 @@
 #include "haar/core/runtime.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
 #include <cstdlib>
@@ -56,5 +57,18 @@ void seed_everything(std::uint64_t seed) {
 }
 
 std::string torch_version() { return TORCH_VERSION; }
+
+bool cpu_bf16_accumulates_in_fp32() {
+  static const bool fp32_sums = [] {
+    torch::NoGradGuard no_grad;
+    at::Generator g = at::make_generator<at::CPUGeneratorImpl>(1);
+    const torch::Tensor a = torch::randn({16, 512}, g).to(torch::kBFloat16), b = torch::randn({512, 16}, g).to(torch::kBFloat16);
+    const torch::Tensor exact = torch::mm(a.to(torch::kFloat), b.to(torch::kFloat));
+    const torch::Tensor bf16 = torch::mm(a, b).to(torch::kFloat);
+    // fp32 sums leave only the output's rounding (~0.3 %); bf16 sums over 512 terms several percent.
+    return ((bf16 - exact).norm() / exact.norm()).item<double>() < 0.01;
+  }();
+  return fp32_sums;
+}
 
 }  // namespace haar

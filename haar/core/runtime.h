@@ -38,4 +38,9 @@ void seed_everything(std::uint64_t seed);
 
 std::string torch_version();
 
+// Whether this CPU's bfloat16 matrix products accumulate in float32 (oneDNN on AVX512-BF16 / AMX and
+// the like). Without it LibTorch's CPU fallback accumulates in bfloat16, and a bf16 U-Net drifts about
+// 10 % from float32 instead of 1–2 %. Measured once, on a small product.
+bool cpu_bf16_accumulates_in_fp32();
+
 }  // namespace haar

@@ -153,6 +153,13 @@ TensorMap read_safetensors(const std::filesystem::path& path, Metadata* metadata
   for (std::size_t i = 1; i < entries.size(); ++i)
     if (entries[i].begin < entries[i - 1].end)
       throw IoError(file + ": tensors '" + entries[i - 1].name + "' and '" + entries[i].name + "' overlap");
+  // The format has no holes and nothing after the last tensor: bytes the header does not account for mean
+  // a corrupted header or data appended to the file.
+  std::uint64_t covered = 0;
+  for (const auto& e : entries) covered += e.end - e.begin;
+  if (covered != data_size)
+    throw IoError(file + ": the header accounts for " + std::to_string(covered) + " of the " + std::to_string(data_size) +
+                  " data bytes (a corrupted header, or bytes appended to the file)");
 
   TensorMap out;
   for (const auto& e : entries) {

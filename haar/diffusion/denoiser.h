@@ -6,7 +6,7 @@
 // The scalings and weights are edm.h's, evaluated on the batch of σ.
 #include <torch/torch.h>
 
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/models/unet.h"
 
 namespace haar {

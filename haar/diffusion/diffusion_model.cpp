@@ -1,5 +1,6 @@
 #include "haar/diffusion/diffusion_model.h"
 
+#include <spdlog/spdlog.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -8,7 +9,9 @@
 #include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/runtime.h"
 #include "haar/core/safetensors.h"
+#include "haar/core/utf8.h"
 #include "haar/models/module_state.h"
 #include "haar/text/precomputed_embeddings.h"
 #include "haar/text/tokenizer.h"
@@ -66,6 +69,7 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.denoiser.sigma_data = d.get_in_range("sigma_data", m.denoiser.sigma_data, 1e-6, 1e6);
     m.denoiser.weighting = weighting_from(d.get_choice("weighting", "soft_min_snr", kWeightings));
     m.denoiser.min_snr_gamma = d.get_in_range("min_snr_gamma", m.denoiser.min_snr_gamma, 1e-6, 1e6);
+    d.retired("loss_metric", "normalised", "the latent loss metric was removed (issue 37); use a model trained without it");
     d.finish();
   }
   {
@@ -198,6 +202,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   cfg_scale_ = sampling.get_in_range("cfg_scale", cfg_scale_, -100.0, 100.0);
   if (sampling.has("prior_cfg_scale")) prior_cfg_scale_ = sampling.get_in_range("prior_cfg_scale", 1.0, -100.0, 100.0);
   prior_sigma_min_ = sampling.get_in_range("prior_sigma_min", prior_sigma_min_, 0.0, 1e4);
+  sampling.retired("prior_shift", "add", "prior_shift: replace was removed (issue 37); the prior's shift is added to the CFG-guided D");
   sampling.finish();
   root.finish();
   if (config_.normalization == LatentNormalization::Whiten) {
@@ -230,12 +235,23 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
                   " differs from the U-Net's " + std::to_string(config_.unet.in_channels) + " channels");
 }
 
+void DiffusionModel::set_precision(Precision p) {
+  if (p == Precision::BF16 && device_.is_cpu() && !cpu_bf16_accumulates_in_fp32())
+    spdlog::warn("--precision bf16: this CPU's bfloat16 products accumulate in bfloat16 (no AVX512-BF16/AMX), so samples drift "
+                 "about 10 % from fp32; use --precision fp32 here");
+  net_->unet->set_precision(p);
+  vae_->set_decoder_precision(p);
+}
+
 DiffusionModel::~DiffusionModel() = default;
 DiffusionModel::DiffusionModel(DiffusionModel&&) noexcept = default;
 
 TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
-  for (const auto& p : prompts)
+  for (const auto& p : prompts) {
     if (p.find_first_not_of(" \t\r\n") == std::string::npos) throw ConfigError("empty prompt; describe the hairstyle, e.g. \"long wavy hair\"");
+    if (const auto bad = invalid_utf8_offset(p))
+      throw ConfigError("prompt is not valid UTF-8 (byte " + std::to_string(*bad) + "); write it in UTF-8 text");
+  }
   torch::NoGradGuard no_grad;
   switch (config_.text) {
     case TextSource::Transformer:

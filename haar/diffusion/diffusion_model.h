@@ -111,10 +111,9 @@ class DiffusionModel {
 
   // Inference precision of the U-Net (unet.h) and of the strand decoder (strand_vae.h); the text
   // encoder and the strand encoder stay float32.
-  void set_precision(Precision p) {
-    net_->unet->set_precision(p);
-    vae_->set_decoder_precision(p);
-  }
+  // On a CPU whose bf16 products accumulate in bf16 (cpu_bf16_accumulates_in_fp32) it runs, and warns
+  // that it drifts about 10 % from fp32 there.
+  void set_precision(Precision p);
 
   // The guidance scale the model is meant to be sampled with (model.yaml `sampling.cfg_scale`; 1.5,
   // the reference's, for directories written before the key existed).

@@ -7,7 +7,7 @@
 #include "haar/core/error.h"
 #include "haar/core/rng.h"
 #include "haar/diffusion/diffusion_model.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/models/module_state.h"
 #include "haar/text/condition_walk.h"
 

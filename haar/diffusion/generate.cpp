@@ -11,7 +11,7 @@
 #include "haar/core/runtime.h"
 #include "haar/data/synth_shrinkwrap.h"
 #include "haar/diffusion/diffusion_model.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/diffusion/upsample.h"
 #include "haar/geometry/mesh_query.h"
 

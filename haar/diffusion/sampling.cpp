@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "haar/core/error.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 
 namespace haar {
 

@@ -38,11 +38,12 @@ std::string splice_generated_report(const std::string& existing, const std::stri
   const std::string wrapped = std::string(kReportBegin) + "\n" + generated + kReportEnd + "\n";
   const std::size_t begin = existing.find(kReportBegin);
   const std::size_t end = begin == std::string::npos ? std::string::npos : existing.find(kReportEnd, begin);
-  if (end == std::string::npos) return wrapped;
+  if (end == std::string::npos) return "# haar_eval report\n\n" + wrapped;
   std::size_t after = end + std::string(kReportEnd).size();
   if (after < existing.size() && existing[after] == '\n') ++after;
   return existing.substr(0, begin) + wrapped + existing.substr(after);
 }
+
 namespace {
 
 // Guide-grid view of a set of hairstyles: latents [N, K, C] and world strands [N, K, 300] at the K valid
@@ -370,52 +371,50 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   j["plausibility"] = {{"penetration_generated", pen_gen}, {"penetration_generated_raw", pen_raw}, {"penetration_reference", pen_ref}, {"bald_generated", bald_gen},
                        {"bald_reference", bald_ref}, {"dense_strands", o.dense_strands}};
   write_file_atomic(out_dir / "report.json", [&](std::ostream& s) { s << j.dump(2) << '\n'; }, false);
-  std::ostringstream s;
-  {
-        s << "## The model as `haar_eval` reports it\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
-          << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
-          << o.sampling.cfg_scale
-          << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{})", *o.sampling.prior_cfg_scale,
-                                                       o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "")
-                                         : "")
-          << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "") << ".\n\n"
-          << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
-          << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
-          << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
-          << "1-NNA: 0.5 is ideal, 1 means separable sets, far below 0.5 means the samples copy the references"
-          << (sum.memorisation_flag ? " — **flagged: possible memorisation**" : "") << ".\n\n"
-          << "## Prompt faithfulness (" << n_heldout << " held-out phrasings × " << o.per_prompt << " samples)\n\n"
-          << "| attribute | accuracy | the described references, as stored | … decoded as samples are | prompts mentioning it |\n"
-          << "| --- | --- | --- | --- | --- |\n";
-        const nlohmann::json cs = ceiling_stored.json(), cd = ceiling_decoded.json();
-        for (const auto& [label, key, n] : {std::tuple{"length (exact class)", "length_exact", heldout.length},
-                                            std::tuple{"length (within one class)", "length_within_one", heldout.length},
-                                            std::tuple{"texture", "texture", heldout.texture}, std::tuple{"bangs", "bangs", heldout.bangs}})
-          s << "| " << label << " | " << pct(hj[key].get<double>()) << " | " << pct(cs[key].get<double>()) << " | " << pct(cd[key].get<double>())
-            << " | " << n << " |\n";
-        s << fmt::format("| length read from the median strand end (diagnostic) | {} | {} | {} | {} |\n", pct(hj["length_median_tip"].get<double>()),
-                         pct(cs["length_median_tip"].get<double>()), pct(cd["length_median_tip"].get<double>()), heldout.length);
-        s << "\nThe reference columns score each phrasing on the held-out hairstyle it was written from: as stored, and encoded, "
-             "then decoded and upsampled as a sample is (what a perfect denoiser could reach).\n\n"
-          << "The length class is read from the lowest tenth of the side and back strands' ends, so ends that spread over more "
-             "than one band read as the longer class; the diagnostic row reads the median end instead. The ends' spread, "
-             "median minus 10th percentile of their heights (median over hairstyles): "
-          << fmt::format("{} generated, {} in the references as stored, {} decoded as samples are.\n\n", cm(hj["tip_spread_m"].get<double>()),
-                         cm(cs["tip_spread_m"].get<double>()), cm(cd["tip_spread_m"].get<double>()));
-        if (!o.user_prompts.empty())
-          s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture " << pct(user.json()["texture"].get<double>())
-            << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
-        if (!rows.empty())
-          s << "Asked against measured, over every scored prompt (held-out and user) that names one value:\n\n"
-            << length_confusion.markdown("length") << "\n"
-            << texture_confusion.markdown("texture") << "\n"
-            << bangs_confusion.markdown("bangs") << "\n";
-        s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
-          << fmt::format("| points inside the head (as written, after the push-out) | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
-          << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
-          << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
-          << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
-  }
+  std::ostringstream s;  // the generated markdown
+  s << "## The model as `haar_eval` reports it\n\nModel `" << model.dir().string() << "`, references: " << N << " held-out hairstyles of `"
+    << dataset.path().string() << "`; " << o.sampling.steps << " " << to_string(o.sampling.sampler.sampler) << " steps, CFG "
+    << o.sampling.cfg_scale
+    << (o.sampling.prior_cfg_scale ? fmt::format(" (prior mean {}{})", *o.sampling.prior_cfg_scale,
+                                                 o.sampling.prior_sigma_min > 0 ? fmt::format(" at σ ≥ {}", o.sampling.prior_sigma_min) : "")
+                                   : "")
+    << ", seed " << o.sampling.seed << (o.candidates > 1 ? fmt::format(", best of {} candidates", o.candidates) : "") << ".\n\n"
+    << "## Distribution (generated vs held-out, " << N << " each)\n\n| space | MMD | COV | 1-NNA |\n| --- | --- | --- | --- |\n"
+    << fmt::format("| VAE latents | {:.4f} | {:.3f} | {:.3f} |\n", latent.mmd, latent.cov, latent.nna)
+    << fmt::format("| decoded strands (m) | {:.4f} | {:.3f} | {:.3f} |\n\n", strands.mmd, strands.cov, strands.nna)
+    << "1-NNA: 0.5 is ideal, 1 means separable sets, far below 0.5 means the samples copy the references"
+    << (sum.memorisation_flag ? " — **flagged: possible memorisation**" : "") << ".\n\n"
+    << "## Prompt faithfulness (" << n_heldout << " held-out phrasings × " << o.per_prompt << " samples)\n\n"
+    << "| attribute | accuracy | the described references, as stored | … decoded as samples are | prompts mentioning it |\n"
+    << "| --- | --- | --- | --- | --- |\n";
+  const nlohmann::json cs = ceiling_stored.json(), cd = ceiling_decoded.json();
+  for (const auto& [label, key, n] : {std::tuple{"length (exact class)", "length_exact", heldout.length},
+                                      std::tuple{"length (within one class)", "length_within_one", heldout.length},
+                                      std::tuple{"texture", "texture", heldout.texture}, std::tuple{"bangs", "bangs", heldout.bangs}})
+    s << "| " << label << " | " << pct(hj[key].get<double>()) << " | " << pct(cs[key].get<double>()) << " | " << pct(cd[key].get<double>())
+      << " | " << n << " |\n";
+  s << fmt::format("| length read from the median strand end (diagnostic) | {} | {} | {} | {} |\n", pct(hj["length_median_tip"].get<double>()),
+                   pct(cs["length_median_tip"].get<double>()), pct(cd["length_median_tip"].get<double>()), heldout.length);
+  s << "\nThe reference columns score each phrasing on the held-out hairstyle it was written from: as stored, and encoded, "
+       "then decoded and upsampled as a sample is (what a perfect denoiser could reach).\n\n"
+    << "The length class is read from the lowest tenth of the side and back strands' ends, so ends that spread over more "
+       "than one band read as the longer class; the diagnostic row reads the median end instead. The ends' spread, "
+       "median minus 10th percentile of their heights (median over hairstyles): "
+    << fmt::format("{} generated, {} in the references as stored, {} decoded as samples are.\n\n", cm(hj["tip_spread_m"].get<double>()),
+                   cm(cs["tip_spread_m"].get<double>()), cm(cd["tip_spread_m"].get<double>()));
+  if (!o.user_prompts.empty())
+    s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture " << pct(user.json()["texture"].get<double>())
+      << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
+  if (!rows.empty())
+    s << "Asked against measured, over every scored prompt (held-out and user) that names one value:\n\n"
+      << length_confusion.markdown("length") << "\n"
+      << texture_confusion.markdown("texture") << "\n"
+      << bangs_confusion.markdown("bangs") << "\n";
+  s << "## Physical plausibility\n\n| | generated | reference |\n| --- | --- | --- |\n"
+    << fmt::format("| points inside the head (as written, after the push-out) | {:.3f} % | {:.3f} % |\n", 100 * pen_gen, 100 * pen_ref)
+    << fmt::format("| points inside the head (raw decoder output) | {:.3f} % | — |\n", 100 * pen_raw)
+    << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
+    << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
   const fs::path md = out_dir / "report.md";
   std::string existing;
   if (fs::exists(md)) {

@@ -43,7 +43,8 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
 
 // report.md is either the generated report alone or a curated document that embeds it between these
 // markers (docs/eval/report.md): a new run replaces only the text between them, so the prose around the
-// tables survives re-evaluation. `existing` without both markers (or empty) is replaced whole.
+// tables survives re-evaluation. `existing` without both markers (or empty) is replaced whole, by a
+// report of its own title and the marked tables.
 inline constexpr const char* kReportBegin = "<!-- haar_eval:begin -->";
 inline constexpr const char* kReportEnd = "<!-- haar_eval:end -->";
 std::string splice_generated_report(const std::string& existing, const std::string& generated);

@@ -30,15 +30,17 @@ Strands read_hair(const fs::path& path, ReadReport* report, const ReadOptions& o
   ReadReport& r = report ? *report : local;
   r = ReadReport{};
   // The loaded bytes live until the end of each full expression, longer than any reader needs them.
+  Strands s;
   switch (format) {
-    case HairFormat::UscData: return io::read_usc_data(path, io::load_file(path), r);
-    case HairFormat::CyHair: return io::read_cyhair(path, io::load_file(path), r);
-    case HairFormat::Ply: return io::read_ply(path, io::load_file(path), r, options.ply_points_per_strand);
-    case HairFormat::Obj: return io::read_obj(path, io::load_file(path), r);
-    case HairFormat::Ct2HairBin: return io::read_ct2hair_bin(path, io::load_file(path), r);
-    case HairFormat::Usda: break;
+    case HairFormat::UscData: s = io::read_usc_data(path, io::load_file(path), r); break;
+    case HairFormat::CyHair: s = io::read_cyhair(path, io::load_file(path), r); break;
+    case HairFormat::Ply: s = io::read_ply(path, io::load_file(path), r, options.ply_points_per_strand); break;
+    case HairFormat::Obj: s = io::read_obj(path, io::load_file(path), r); break;
+    case HairFormat::Ct2HairBin: s = io::read_ct2hair_bin(path, io::load_file(path), r); break;
+    case HairFormat::Usda: io::fail(path, "USD files can be written but not read");
   }
-  io::fail(path, "USD files can be written but not read");
+  io::validate_read_geometry(path, s);
+  return s;
 }
 
 void write_hair(const fs::path& path, const Strands& strands, const WriteOptions& options) {

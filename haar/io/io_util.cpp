@@ -1,6 +1,8 @@
 #include "haar/io/io_util.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <new>
 #include <system_error>
@@ -10,6 +12,16 @@
 namespace fs = std::filesystem;
 
 namespace haar::io {
+namespace {
+
+std::string fmt_float(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", static_cast<double>(v));
+  return buf;
+}
+
+}  // namespace
+
 
 void fail(const fs::path& path, const std::string& what) { throw IoError(path.string() + ": " + what); }
 
@@ -52,6 +64,37 @@ void validate_for_write(const fs::path& path, const Strands& strands) {
     if (bad != n)
       fail(path, "cannot write strand " + std::to_string(s) + ": point " + std::to_string(bad) +
                      " has a NaN or Inf coordinate");
+  }
+}
+
+void validate_read_geometry(const fs::path& path, const Strands& strands) {
+  const float* pts = strands.raw_points().data();
+  float extent = 0.0f;  // largest |coordinate|, over all finite points
+  for (std::size_t s = 0; s < strands.num_strands(); ++s) {
+    const std::size_t begin = strands.strand_begin(s), n = strands.strand_size(s);
+    for (std::size_t p = 0; p < n; ++p)
+      for (int k = 0; k < 3; ++k) {
+        const float v = pts[3 * (begin + p) + static_cast<std::size_t>(k)];
+        if (!std::isfinite(v))
+          fail(path, "strand " + std::to_string(s) + ", point " + std::to_string(p) + ": coordinate " + fmt_float(v) +
+                         " is not a number; this file is corrupted");
+        extent = std::max(extent, std::abs(v));
+      }
+  }
+  if (extent <= kMaxCoordinate) return;
+  for (std::size_t s = 0; s < strands.num_strands(); ++s) {
+    const std::size_t begin = strands.strand_begin(s), n = strands.strand_size(s);
+    for (std::size_t p = 0; p < n; ++p)
+      for (int k = 0; k < 3; ++k) {
+        const float v = pts[3 * (begin + p) + static_cast<std::size_t>(k)];
+        if (std::abs(v) <= kMaxCoordinate) continue;
+        const std::string units = extent <= 100 * kMaxCoordinate    ? " (the hairstyle spans " + fmt_float(extent) + ": centimetres? divide by 100)"
+                                  : extent <= 1000 * kMaxCoordinate ? " (the hairstyle spans " + fmt_float(extent) + ": millimetres? divide by 1000)"
+                                                                     : "";
+        fail(path, "strand " + std::to_string(s) + ", point " + std::to_string(p) + ": coordinate " + fmt_float(v) +
+                       " is not a position in metres (haar reads metres, |x| <= " + fmt_float(kMaxCoordinate) +
+                       "); this file is corrupted or not in metres" + units);
+      }
   }
 }
 

@@ -26,4 +26,11 @@ std::size_t first_non_finite(const float* xyz, std::size_t n);
 // Writers' common precondition: every strand has at least 2 points, all finite.
 void validate_for_write(const std::filesystem::path& path, const Strands& strands);
 
+// Coordinates of a read hairstyle are positions in metres: finite and within kMaxCoordinate of the origin
+// (a head is about 0.2 m wide). Anything else is a corrupted file or one in other units, and whatever
+// sizes its work by the hairstyle's extent (grids, histograms, renders) would ask for unbounded memory.
+constexpr float kMaxCoordinate = 10.0f;
+// IoError naming the strand and the point, with a units hint where the extent looks like cm or mm.
+void validate_read_geometry(const std::filesystem::path& path, const Strands& strands);
+
 }  // namespace haar::io

@@ -27,6 +27,11 @@ std::vector<std::string> copy_present(torch::nn::Module& m, const TensorMap& ten
     if (it->second.sizes() != target.sizes())
       throw IoError(file.string() + ": '" + prefix + name + "' has shape " + c10::str(it->second.sizes()) + ", the model wants " +
                     c10::str(target.sizes()) + " (was the config changed?)");
+    // copy_ would convert silently: an I32 relabelling of F32 weights must not load as numbers. Floating
+    // types convert (fp32 weights into a bf16 inference model).
+    if (it->second.scalar_type() != target.scalar_type() && !(it->second.is_floating_point() && target.is_floating_point()))
+      throw IoError(file.string() + ": '" + prefix + name + "' is stored as " + std::string(c10::toString(it->second.scalar_type())) +
+                    ", the model wants " + c10::toString(target.scalar_type()) + " (a corrupted or foreign file)");
     target.copy_(it->second);
   };
   for (auto& p : m.named_parameters(true)) copy(p.key(), p.value());

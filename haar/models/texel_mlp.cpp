@@ -4,9 +4,9 @@
 
 namespace haar {
 
-torch::Tensor texel_sigma_features(const torch::Tensor& sigma) {
-  const torch::Tensor args = (0.25 * sigma.to(torch::kFloat).log()).unsqueeze(1) *
-                             torch::pow(2.0, torch::arange(kTexelSigmaFeatures / 2, sigma.options().dtype(torch::kFloat))).unsqueeze(0);
+torch::Tensor texel_sigma_features(const torch::Tensor& quarter_log_sigma) {
+  const torch::Tensor args = quarter_log_sigma.to(torch::kFloat).unsqueeze(1) *
+                             torch::pow(2.0, torch::arange(kTexelSigmaFeatures / 2, quarter_log_sigma.options().dtype(torch::kFloat))).unsqueeze(0);
   return torch::cat({torch::cos(args), torch::sin(args)}, 1);
 }
 
@@ -21,10 +21,10 @@ TexelMlpImpl::TexelMlpImpl(int inputs, int width, int depth, int outputs) : widt
   for (auto& p : layers_.back()->parameters()) p.zero_();
 }
 
-torch::Tensor TexelMlpImpl::forward(const torch::Tensor& per_texel, const torch::Tensor& sigma, const torch::Tensor& hidden_bias) {
+torch::Tensor TexelMlpImpl::forward(const torch::Tensor& per_texel, const torch::Tensor& quarter_log_sigma, const torch::Tensor& hidden_bias) {
   const auto dtype = layers_.front()->weight.scalar_type();
   const std::int64_t B = per_texel.size(0), H = per_texel.size(2), W = per_texel.size(3);
-  const torch::Tensor s = texel_sigma_features(sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
+  const torch::Tensor s = texel_sigma_features(quarter_log_sigma).to(dtype).view({B, kTexelSigmaFeatures, 1, 1}).expand({B, kTexelSigmaFeatures, H, W});
   const torch::Tensor rows = torch::cat({per_texel.to(dtype), s}, 1).permute({0, 2, 3, 1}).reshape({B * H * W, -1});
   torch::Tensor t = layers_.front()->forward(rows);
   if (hidden_bias.defined()) t = (t.view({B, H * W, -1}) + hidden_bias.to(dtype).unsqueeze(1)).view({B * H * W, -1});

@@ -11,19 +11,20 @@
 
 namespace haar {
 
-// What the MLP reads of σ [B] (raw): cos and sin of ¼·ln σ at octave frequencies 1, 2, 4, … [B, 16];
-// octaves of ln σ resolve the small noise levels that the U-Net's raw-σ sinusoid barely separates.
+// What the MLP reads of the noise level, given q = ¼·ln σ [B] (edm::c_noise, quarter-log): cos and sin of
+// q at octave frequencies 1, 2, 4, … [B, 16]; octaves of ln σ resolve the small noise levels that a
+// raw-σ sinusoid barely separates.
 constexpr int kTexelSigmaFeatures = 16;
-torch::Tensor texel_sigma_features(const torch::Tensor& sigma);
+torch::Tensor texel_sigma_features(const torch::Tensor& quarter_log_sigma);
 
 class TexelMlpImpl : public torch::nn::Module {
  public:
   // `inputs` channels per texel (besides the σ features), `depth` hidden layers of `width`.
   TexelMlpImpl(int inputs, int width, int depth, int outputs);
-  // per_texel [B, inputs, H, W]; sigma [B]; hidden_bias [B, width] added to the first hidden layer's
+  // per_texel [B, inputs, H, W]; quarter_log_sigma [B] = ¼·ln σ; hidden_bias [B, width] added to the first hidden layer's
   // pre-activation (what the MLP is told of the prompt), or undefined. Computes in the weights' dtype;
   // returns [B, outputs, H, W] float32.
-  torch::Tensor forward(const torch::Tensor& per_texel, const torch::Tensor& sigma, const torch::Tensor& hidden_bias = {});
+  torch::Tensor forward(const torch::Tensor& per_texel, const torch::Tensor& quarter_log_sigma, const torch::Tensor& hidden_bias = {});
   int width() const { return width_; }
 
  private:

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "haar/core/config.h"
+#include "haar/core/edm.h"
 #include "haar/core/error.h"
 #include "haar/io/checkpoint_torch.h"
 #include "haar/io/torch_checkpoint.h"
@@ -155,17 +156,20 @@ UNetOptions read_unet_options(ConfigReader c) {
   o.context_dim = c.get_in_range("context_dim", o.context_dim, 1, 16384);
   o.quarter_log_sigma = c.get_choice("sigma_embedding", "raw", {"raw", "quarter_log"}) == "quarter_log";
   o.norm_groups = c.get_in_range("norm_groups", o.norm_groups, 1, 32);
+  // Written (at false / 0) by every model.yaml before the redesign of issue 37, which removed them.
+  c.retired("pooled_context", "false", "the pooled-text embedding label_emb was removed (issue 37); use a model trained without it");
+  c.retired("texel_mlp_words", "0", "the word channels of the per-texel MLP were removed (issue 37); use a model trained without them");
   o.texel_mlp_width = c.get_in_range("texel_mlp_width", o.texel_mlp_width, 0, 16384);
   o.texel_mlp_depth = c.get_in_range("texel_mlp_depth", o.texel_mlp_depth, 1, 16);
   o.texel_mlp_text = c.get("texel_mlp_text", o.texel_mlp_text);
   if (o.texel_mlp_text && o.texel_mlp_width == 0) c.fail("texel_mlp_text", "needs a per-texel MLP: set texel_mlp_width > 0 as well");
-  if (o.texel_mlp_width > 0 && o.quarter_log_sigma)
-    c.fail("texel_mlp_width", "the per-texel MLP reads the raw noise level; use sigma_embedding: raw with it");
   if (32 % o.norm_groups) c.fail("norm_groups", "must divide 32 (every channel count is a multiple of 32): 1, 2, 4, 8, 16 or 32");
-  if (o.channel_mult.empty()) c.fail("channel_mult", "give at least one multiplier, e.g. [1, 2, 4]");
+  if (o.channel_mult.empty() || o.channel_mult.size() > 8) c.fail("channel_mult", "give 1 to 8 multipliers, e.g. [1, 2, 4]");
   for (int m : o.channel_mult)
-    if (m < 1 || (m * o.model_channels) % 32)
-      c.fail("channel_mult", "each model_channels × multiplier must be a positive multiple of 32 (GroupNorm)");
+    if (m < 1 || m > 64 || (m * o.model_channels) % 32)
+      c.fail("channel_mult", "each multiplier must be in [1, 64] and make model_channels × multiplier a multiple of 32 (GroupNorm)");
+  for (int r : o.attention_resolutions)
+    if (r < 1 || r > 1024) c.fail("attention_resolutions", "each downsampling factor must be in [1, 1024], e.g. [4, 2, 1]");
   c.finish();
   return o;
 }
@@ -237,7 +241,7 @@ UNetImpl::UNetImpl(const UNetOptions& o) : options_(o) {
   zero_parameters(out_conv_);
   out = register_module("out", nn::Sequential(out_norm_, nn::SiLU(), out_conv_));
   if (o.texel_mlp_width > 0) texel_mlp = register_module("texel_mlp", TexelMlp(o.in_channels + mc, o.texel_mlp_width, o.texel_mlp_depth, o.out_channels));
-  if (o.texel_mlp_text) {
+  if (o.texel_mlp_width > 0 && o.texel_mlp_text) {
     texel_text = register_module("texel_text", nn::Linear(o.context_dim, o.texel_mlp_width));
     zero_parameters(texel_text);
   }
@@ -271,7 +275,10 @@ torch::Tensor UNetImpl::forward(const torch::Tensor& x, const torch::Tensor& noi
   const torch::Tensor f = out_conv_->forward(features).to(torch::kFloat);
   if (!texel_mlp) return f;
   const torch::Tensor prompt = texel_text ? texel_text->forward(token_mean(context, context_mask).to(dtype)) : torch::Tensor();
-  return f + texel_mlp->forward(torch::cat({x.to(dtype), features.to(dtype)}, 1), noise_labels, prompt);
+  // The MLP reads ¼·ln σ whichever form the U-Net's embedding is told.
+  const torch::Tensor q = options_.quarter_log_sigma ? noise_labels
+                                                     : edm::c_noise(noise_labels.to(torch::kFloat), edm::NoiseEmbedding::QuarterLogSigma);
+  return f + texel_mlp->forward(torch::cat({x.to(dtype), features.to(dtype)}, 1), q, prompt);
 }
 
 void UNetImpl::set_precision(Precision p) {

@@ -1,5 +1,7 @@
 #include "haar/text/tokenizer.h"
 
+#include <spdlog/spdlog.h>
+
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -208,6 +210,8 @@ TokenBatch WordPieceTokenizer::batch(const std::vector<std::string>& texts, int 
   for (const std::string& t : texts) {
     std::vector<std::int64_t> ids = encode(t);
     if (ids.size() > static_cast<std::size_t>(max_length)) {
+      spdlog::warn("a text of {} tokens is cut to the text encoder's limit of {} (model.text.max_length): \"{}…\"", ids.size(), max_length,
+                   t.substr(0, 40));
       ids.resize(static_cast<std::size_t>(max_length));
       ids.back() = sep_;
     }

@@ -9,7 +9,7 @@
 #include "haar/core/rng.h"
 #include "haar/data/dataset.h"
 #include "haar/data/latent_store.h"
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 #include "haar/diffusion/generate.h"
 #include "haar/models/module_state.h"
 #include "haar/render/contact_sheet.h"
@@ -23,6 +23,19 @@ namespace fs = std::filesystem;
 
 namespace haar {
 namespace {
+
+// One split's captioned hairstyles: raw latent maps [N, C, T, T] float16, their captions flattened
+// (caption k of hairstyle i is text[first[i] + k], k < count[i]) and their record indices.
+struct CaptionTable {
+  std::vector<std::string> text;
+  std::vector<std::int64_t> first, count;
+};
+struct SplitMaps {
+  torch::Tensor maps;
+  CaptionTable captions;
+  std::vector<std::size_t> records;
+};
+
 
 const std::vector<std::string> kDefaultPreviewPrompts = {"short straight hair", "long straight hair", "long curly hair",
                                                          "medium wavy hair with bangs"};
@@ -209,6 +222,9 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   return c;
 }
 
+namespace {
+
+// At most max_count hairstyles (0 = all).
 SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split split, int max_count) {
   SplitMaps s;
   std::vector<torch::Tensor> maps;
@@ -226,6 +242,8 @@ SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split spl
   return s;
 }
 
+// The latent store of `dataset` (`latents`, or beside it when empty), checked against the dataset's size,
+// the guide resolution P (must divide its T) and the channel count.
 std::unique_ptr<LatentStore> open_latent_store(const Dataset& dataset, const std::string& latents, int P, int channels) {
   const fs::path path = latents.empty() ? latent_store_path(dataset.path()) : fs::path(latents);
   if (!fs::exists(path))
@@ -241,6 +259,8 @@ std::unique_ptr<LatentStore> open_latent_store(const Dataset& dataset, const std
                       std::to_string(store->channels()));
   return store;
 }
+
+}  // namespace
 
 torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig& d, double sigma_data) {
   // u = 0 or 1 exactly would give σ = 0 or ∞ under the log-normal.

@@ -53,25 +53,6 @@ struct DiffusionTrainingConfig {
 
 DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root);
 
-// The latent store of `dataset` (`latents`, or beside it when empty), checked against the dataset's size,
-// the guide resolution P (must divide its T) and the channel count.
-class LatentStore;
-std::unique_ptr<LatentStore> open_latent_store(const Dataset& dataset, const std::string& latents, int P, int channels);
-
-// One split's captioned hairstyles: raw latent maps [N, C, T, T] float16, their captions flattened
-// (caption k of hairstyle i is text[first[i] + k], k < count[i]) and their record indices.
-struct CaptionTable {
-  std::vector<std::string> text;
-  std::vector<std::int64_t> first, count;
-};
-struct SplitMaps {
-  torch::Tensor maps;
-  CaptionTable captions;
-  std::vector<std::size_t> records;
-};
-// At most max_count hairstyles (0 = all).
-SplitMaps load_split(const Dataset& dataset, const LatentStore& store, Split split, int max_count);
-
 // Draws training noise levels from u ∈ [0, 1) (one per sample): the inverse CDF of the density.
 torch::Tensor training_sigmas(const torch::Tensor& u, const DiffusionDataConfig& d, double sigma_data);
 

@@ -6,7 +6,8 @@
 // numbers (tests/test_edm.cpp, §11). σ_d is the data standard deviation.
 //
 // The templates reach the math functions by unqualified calls: std:: for doubles, ADL (at::) for
-// tensors; this header therefore needs no LibTorch include.
+// tensors; this header therefore needs no LibTorch include, and it lives in core because the U-Net
+// (models) and the denoiser and samplers (diffusion) both call it.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -30,18 +31,18 @@ constexpr bool real_valued = !std::is_integral_v<T>;
 // Preconditioning  D(x; σ) = c_skip·x + c_out·F(c_in·x, c_noise)
 template <class T>
 T c_skip(const T& sigma, double sigma_data) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   return sigma_data * sigma_data / (sigma * sigma + sigma_data * sigma_data);
 }
 template <class T>
 T c_out(const T& sigma, double sigma_data) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using std::sqrt;
   return sigma * sigma_data / sqrt(sigma * sigma + sigma_data * sigma_data);
 }
 template <class T>
 T c_in(const T& sigma, double sigma_data) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using std::sqrt;
   return 1.0 / sqrt(sigma * sigma + sigma_data * sigma_data);
 }
@@ -51,7 +52,7 @@ T c_in(const T& sigma, double sigma_data) {
 enum class NoiseEmbedding { RawSigma, QuarterLogSigma };
 template <class T>
 T c_noise(const T& sigma, NoiseEmbedding mode) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using std::log;
   return mode == NoiseEmbedding::RawSigma ? sigma : 0.25 * log(sigma);
 }
@@ -64,8 +65,9 @@ enum class Weighting { SoftMinSnr, MinSnr, Snr, Uniform };
 // soft-min-SNR (σ·σ_d)²/(σ² + σ_d²)², uniform 1.
 template <class T>
 T loss_weight(const T& sigma, double sigma_data, Weighting w, double gamma = 5.0) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using detail::ones_like;
+  if (w == Weighting::Uniform) return ones_like(sigma);
   const double d2 = sigma_data * sigma_data;
   const T s2 = sigma * sigma;
   const T cout2 = s2 * d2 / (s2 + d2);
@@ -101,7 +103,7 @@ AncestralStep ancestral_step(double sigma, double sigma_next, double eta = 1.0);
 // cosine-interpolated with both shifts 0 (the reference): σ = σ_d·tan((1−u)·atan(σ_max/σ_d) + u·atan(σ_min/σ_d));
 template <class T>
 T sigma_cosine_interpolated(const T& u, double sigma_data, double sigma_min = 1e-3, double sigma_max = 1e3) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using std::tan;
   const double hi = std::atan(sigma_max / sigma_data), lo = std::atan(sigma_min / sigma_data);
   return sigma_data * tan((1.0 - u) * hi + u * lo);
@@ -109,7 +111,7 @@ T sigma_cosine_interpolated(const T& u, double sigma_data, double sigma_min = 1e
 // EDM log-normal: ln σ ~ N(p_mean, p_std²), given the standard-normal quantile z of u.
 template <class T>
 T sigma_log_normal(const T& z, double p_mean = -1.2, double p_std = 1.2) {
-  static_assert(detail::real_valued<T>, "pass σ as a double or a tensor");
+  static_assert(detail::real_valued<T>, "pass a double or a tensor, not an integer");
   using std::exp;
   return exp(p_mean + p_std * z);
 }

@@ -1,4 +1,4 @@
-#include "haar/diffusion/edm.h"
+#include "haar/core/edm.h"
 
 #include <algorithm>
 #include <cmath>
