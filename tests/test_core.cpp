@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <catch2/catch.hpp>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -190,6 +191,34 @@ TEST_CASE("HDF5: typed datasets, shape checks, fp16 storage, row reads, attribut
   CHECK_THROWS_WITH(f.read<float>("nope/x"), Catch::Contains("missing dataset 'nope/x'"));
   CHECK_THROWS_AS(f.read_rows<float>("strands/points", 3, 2), IoError);
   CHECK_THROWS_AS(f.attr_int("/", "missing"), IoError);
+}
+
+TEST_CASE("HDF5: a corrupted dataspace dimension is an IoError naming the dataset, not a bare bad_alloc", "[core][hdf5]") {
+  const fs::path path = test_dir("hdf5_dims") / "d.h5";
+  std::vector<float> v(12345 * 3, 0.5f);
+  {
+    H5File f(path, H5File::Mode::Create);
+    f.write("points", v, {12345, 3});
+    f.commit();
+  }
+  // The dataspace message stores the dimensions as consecutive little-endian uint64s: 12345, 3.
+  std::string bytes = read_text(path);
+  std::string dims(16, '\0');
+  const std::uint64_t d0 = 12345, d1 = 3;
+  std::memcpy(dims.data(), &d0, 8);
+  std::memcpy(dims.data() + 8, &d1, 8);
+  const std::size_t at = bytes.find(dims);
+  REQUIRE(at != std::string::npos);
+  const std::uint64_t huge = std::uint64_t{1} << 40;
+  std::memcpy(bytes.data() + at, &huge, 8);
+  write_text(path, bytes);
+  try {
+    H5File f(path, H5File::Mode::Read);
+    (void)f.read<float>("points");
+    FAIL("a corrupted dimension was read");
+  } catch (const IoError& e) {
+    CHECK(std::string(e.what()).find("d.h5") != std::string::npos);
+  }
 }
 
 TEST_CASE("HDF5: an abandoned Create leaves no file, garbage is rejected", "[core][hdf5]") {

@@ -311,6 +311,18 @@ void H5File::write(const std::string& name, const T* data, const Shape& shape, c
   write_raw(name, data, dtype_of<T>(), shape, opts);
 }
 
+void H5File::check_read_size(const std::string& name, const Shape& s, std::size_t element_bytes) const {
+  // The dataspace's dimensions come from the file: a corrupted one must not size the read buffer. Even
+  // compressed, a dataset does not hold more than 1024× its stored bytes (zeros deflate ~1000:1).
+  Id ds(open_dataset(name), H5Dclose);
+  const std::uint64_t stored = H5Dget_storage_size(ds);
+  long double need = static_cast<long double>(element_bytes);
+  for (auto d : s) need *= static_cast<long double>(d < 0 ? 0 : d);
+  if (need > 1024.0L * static_cast<long double>(stored) + static_cast<long double>(64 << 20))
+    fail("dataset '" + name + "' claims shape " + shape_to_string(s) + " (" + std::to_string(static_cast<double>(need) / 1e9) +
+         " GB) but stores " + std::to_string(stored) + " bytes: its dataspace is corrupted");
+}
+
 template <class T>
 std::vector<T> H5File::read(const std::string& name, const Shape& expected, Shape* shape_out) const {
   const Shape s = shape(name);
@@ -318,6 +330,7 @@ std::vector<T> H5File::read(const std::string& name, const Shape& expected, Shap
   for (std::size_t i = 0; ok && i < expected.size(); ++i) ok = expected[i] < 0 || expected[i] == s[i];
   if (!ok)
     fail("dataset '" + name + "' has shape " + shape_to_string(s) + ", expected " + shape_to_string(expected));
+  check_read_size(name, s, sizeof(T));
   std::vector<T> out(static_cast<std::size_t>(product(s)));
   read_raw(name, out.data(), dtype_of<T>(), -1, static_cast<std::int64_t>(out.size()));
   if (shape_out) *shape_out = s;
@@ -331,6 +344,7 @@ std::vector<T> H5File::read_rows(const std::string& name, std::int64_t begin, st
     fail("dataset '" + name + "': rows [" + std::to_string(begin) + ", " + std::to_string(begin + count) +
          ") out of range for shape " + shape_to_string(s));
   s[0] = count;
+  check_read_size(name, s, sizeof(T));
   std::vector<T> out(static_cast<std::size_t>(product(s)));
   read_raw(name, out.data(), dtype_of<T>(), begin, count);
   if (shape_out) *shape_out = s;

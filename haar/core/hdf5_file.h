@@ -70,6 +70,8 @@ class H5File {
 
  private:
   [[noreturn]] void fail(const std::string& what) const;
+  // IoError when reading `s` elements of element_bytes would need far more memory than the dataset stores.
+  void check_read_size(const std::string& name, const Shape& s, std::size_t element_bytes) const;
   std::int64_t open_dataset(const std::string& name) const;
   void write_raw(const std::string& name, const void* data, DType mem, const Shape& shape, const H5WriteOptions& opts);
   void read_raw(const std::string& name, void* out, DType mem, std::int64_t begin, std::int64_t count) const;
