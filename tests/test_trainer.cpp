@@ -1,5 +1,7 @@
 // The shared training loop: loss decreases, checkpoints rotate, kill + resume reproduces the
 // uninterrupted run exactly, EMA follows the warm-up schedule.
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <csignal>
 #include <filesystem>
@@ -9,6 +11,8 @@
 #include "haar/core/rng.h"
 #include "haar/train/trainer.h"
 #include "test_util.h"
+
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -94,8 +98,17 @@ TEST_CASE("trainer: a run stopped by SIGINT resumes to the same weights", "[trai
     CHECK_FALSE(finished);
     CHECK(first.step() == 8);
   }
+  // A kill during a checkpoint write leaves its temporary behind (pid 2^22 + 1 is above the largest pid Linux
+  // can give, so no live process has it); resume removes it and keeps a live writer's.
+  const fs::path stale = dir / "checkpoints" / "step-00000012.tmp.4194305";
+  const fs::path live = dir / "checkpoints" / ("step-00000013.tmp." + std::to_string(::getpid()));
+  fs::create_directories(stale);
+  fs::create_directories(live);
   haar::Trainer second = make_trainer(dir, 20);
   REQUIRE(second.resume());
+  CHECK_FALSE(fs::exists(stale));
+  CHECK(fs::exists(live));
+  fs::remove_all(live);
   CHECK(second.step() == 8);
   auto& m2 = second.model();
   REQUIRE(second.run([&](std::int64_t s, int m) { return loss_of(m2, s, m); }));

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -147,6 +148,24 @@ std::vector<fs::path> Trainer::checkpoints() const {
   return out;
 }
 
+void Trainer::remove_stale_temporaries() const {
+  // A kill during save_checkpoint leaves step-N.tmp.PID behind; one whose process is gone is never completed.
+  const fs::path dir = run_dir_ / kCheckpointDir;
+  if (!fs::is_directory(dir)) return;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    const std::size_t at = name.find(".tmp.");
+    if (name.rfind(kStepPrefix, 0) != 0 || at == std::string::npos) continue;
+    const std::string pid_text = name.substr(at + 5);
+    if (pid_text.empty() || pid_text.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::stol(pid_text);
+    if (pid == static_cast<long>(::getpid()) || (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM)) continue;  // still alive
+    std::error_code ec;
+    fs::remove_all(e.path(), ec);
+    if (!ec) spdlog::info("removed {}, a checkpoint its killed run never finished", e.path().string());
+  }
+}
+
 fs::path Trainer::save_checkpoint() {
   const fs::path dir = run_dir_ / kCheckpointDir;
   const fs::path target = dir / step_name(step_);
@@ -177,6 +196,7 @@ fs::path Trainer::save_checkpoint() {
 }
 
 bool Trainer::resume() {
+  remove_stale_temporaries();
   const auto all = checkpoints();
   if (all.empty()) return false;
   const fs::path dir = all.back();

@@ -73,7 +73,8 @@ class Trainer {
   void set_run_info(std::string text) { run_info_ = std::move(text); }
 
   // Restores the newest complete checkpoint in the run directory (model, EMA, optimizer, step, EMA
-  // count). Returns false when there is none. Throws IoError for a damaged one.
+  // count), after removing the temporaries of checkpoints whose writer was killed. Returns false when
+  // there is none. Throws IoError for a damaged one.
   bool resume();
 
   // Trains up to config.steps. Returns true when it reached the end, false when a signal stopped it
@@ -87,6 +88,7 @@ class Trainer {
   std::vector<std::filesystem::path> checkpoints() const;
 
  private:
+  void remove_stale_temporaries() const;
   void optimizer_step(const LossFn& loss, std::map<std::string, double>& logged);
   void update_ema();
   void log_metrics(const std::map<std::string, double>& metrics);
