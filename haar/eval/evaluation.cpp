@@ -4,8 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 #include <nlohmann/json.hpp>
 
@@ -25,6 +23,7 @@
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/strands_torch.h"
+#include "haar/io/io_util.h"
 #include "haar/render/contact_sheet.h"
 #include "haar/render/histogram.h"
 #include "haar/render/strand_renderer.h"
@@ -416,12 +415,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
     << fmt::format("| bald guide texels (strand < 3 mm) | {:.1f} % | {:.1f} % |\n\n", 100 * bald_gen, 100 * bald_ref)
     << "![lengths](lengths.png)\n\n![curvature](curvature.png)\n\n![samples: generated (top) and reference (bottom)](samples.png)\n";
   const fs::path md = out_dir / "report.md";
-  std::string existing;
-  if (fs::exists(md)) {
-    std::ifstream in(md, std::ios::binary);
-    existing.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
-  const std::string text = splice_generated_report(existing, s.str());
+  const std::string text = splice_generated_report(fs::exists(md) ? io::load_file(md) : std::string(), s.str());
   write_file_atomic(md, [&](std::ostream& out) { out << text; }, false);
   spdlog::info("1-NNA latent {:.3f} strands {:.3f}; length {} (±1: {}), texture {}, bangs {}; penetration {:.3f} % (raw {:.3f} %)",
                latent.nna, strands.nna, pct(sum.length_exact), pct(sum.length_within_one), pct(sum.texture), pct(sum.bangs),

@@ -68,34 +68,28 @@ void validate_for_write(const fs::path& path, const Strands& strands) {
 }
 
 void validate_read_geometry(const fs::path& path, const Strands& strands) {
-  const float* pts = strands.raw_points().data();
-  float extent = 0.0f;  // largest |coordinate|, over all finite points
-  for (std::size_t s = 0; s < strands.num_strands(); ++s) {
-    const std::size_t begin = strands.strand_begin(s), n = strands.strand_size(s);
-    for (std::size_t p = 0; p < n; ++p)
-      for (int k = 0; k < 3; ++k) {
-        const float v = pts[3 * (begin + p) + static_cast<std::size_t>(k)];
-        if (!std::isfinite(v))
-          fail(path, "strand " + std::to_string(s) + ", point " + std::to_string(p) + ": coordinate " + fmt_float(v) +
-                         " is not a number; this file is corrupted");
-        extent = std::max(extent, std::abs(v));
-      }
+  const std::vector<float>& xyz = strands.raw_points();
+  const std::size_t n = strands.num_points();
+  // "strand s, point p" of flat point i, through the offsets table (only on the error path).
+  const auto where = [&](std::size_t i) {
+    const auto& off = strands.offsets();
+    const std::size_t s = static_cast<std::size_t>(std::upper_bound(off.begin(), off.end(), static_cast<std::int64_t>(i)) - off.begin()) - 1;
+    return "strand " + std::to_string(s) + ", point " + std::to_string(i - strands.strand_begin(s)) + ": coordinate ";
+  };
+  const std::size_t bad = first_non_finite(xyz.data(), n);
+  if (bad != n) {
+    const float* p = xyz.data() + 3 * bad;
+    const float v = !std::isfinite(p[0]) ? p[0] : !std::isfinite(p[1]) ? p[1] : p[2];
+    fail(path, where(bad) + fmt_float(v) + " is not a number; this file is corrupted");
   }
-  if (extent <= kMaxCoordinate) return;
-  for (std::size_t s = 0; s < strands.num_strands(); ++s) {
-    const std::size_t begin = strands.strand_begin(s), n = strands.strand_size(s);
-    for (std::size_t p = 0; p < n; ++p)
-      for (int k = 0; k < 3; ++k) {
-        const float v = pts[3 * (begin + p) + static_cast<std::size_t>(k)];
-        if (std::abs(v) <= kMaxCoordinate) continue;
-        const std::string units = extent <= 100 * kMaxCoordinate    ? " (the hairstyle spans " + fmt_float(extent) + ": centimetres? divide by 100)"
-                                  : extent <= 1000 * kMaxCoordinate ? " (the hairstyle spans " + fmt_float(extent) + ": millimetres? divide by 1000)"
-                                                                     : "";
-        fail(path, "strand " + std::to_string(s) + ", point " + std::to_string(p) + ": coordinate " + fmt_float(v) +
-                       " is not a position in metres (haar reads metres, |x| <= " + fmt_float(kMaxCoordinate) +
-                       "); this file is corrupted or not in metres" + units);
-      }
-  }
+  const auto far = std::find_if(xyz.begin(), xyz.end(), [](float v) { return std::abs(v) > kMaxCoordinate; });
+  if (far == xyz.end()) return;
+  const float extent = std::abs(*std::max_element(xyz.begin(), xyz.end(), [](float a, float b) { return std::abs(a) < std::abs(b); }));
+  const std::string units = extent <= 100 * kMaxCoordinate    ? " (the hairstyle spans " + fmt_float(extent) + ": centimetres? divide by 100)"
+                            : extent <= 1000 * kMaxCoordinate ? " (the hairstyle spans " + fmt_float(extent) + ": millimetres? divide by 1000)"
+                                                               : "";
+  fail(path, where(static_cast<std::size_t>(far - xyz.begin()) / 3) + fmt_float(*far) + " is not a position in metres (haar reads metres, |x| <= " +
+                 fmt_float(kMaxCoordinate) + "); this file is corrupted or not in metres" + units);
 }
 
 }  // namespace haar::io
