@@ -111,6 +111,9 @@ target_compile_options(haar PRIVATE ${HAAR_WARNINGS})
 target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                         HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 target_include_directories(haar SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
+if(HAAR_WITH_CUDA)
+  target_compile_definitions(haar PRIVATE HAAR_WITH_NCCL)  # c10d's NCCL backend for --device cuda (process_group.cpp)
+endif()
 target_compile_options(haar PUBLIC ${HAAR_TORCH_CXX_FLAGS})
 # libstdc++ first among the tools' needed libraries: PyTorch's wheel exports copies of std::filesystem
 # (libtorch.so, libtorch_cpu.so, built with a toolset that links part of libstdc++ statically), and a

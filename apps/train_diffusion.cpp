@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
     if (!latents.empty()) config.data.latents = latents;
     if (t.steps) config.train.steps = t.steps;
     config.train.time_limit_s = 60.0 * t.time_limit_minutes;
+    config.train.dist_timeout_s = t.dist_timeout_s;
     config.train.seed = common.seed;
     const torch::Device device(select_device(common.device));
     return train_diffusion(config, t.out, t.resume, device) ? 0 : 130;

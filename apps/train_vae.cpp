@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
     if (!t.dataset.empty()) config.data.dataset = t.dataset;
     if (t.steps) config.train.steps = t.steps;
     config.train.time_limit_s = 60.0 * t.time_limit_minutes;
+    config.train.dist_timeout_s = t.dist_timeout_s;
     config.train.seed = common.seed;
     const torch::Device device(select_device(common.device));
     const bool finished = train_vae(config, t.out, t.resume, device, common.threads);

@@ -47,7 +47,7 @@ double quick_train_error(const std::string& decoder, const torch::Tensor& train,
     torch::manual_seed(1000 + step);
     const torch::Tensor x = train.index_select(0, torch::randint(train.size(0), {batch}, torch::kLong));
     opt.zero_grad();
-    const auto out = vae->forward(x, true);
+    const auto out = vae->forward(x, torch::randn({x.size(0), o.latent}));
     strand_vae_loss(out.recon * o.input_scale, x * o.input_scale, out.mu, out.logvar, w, step).at("loss").backward();
     torch::nn::utils::clip_grad_norm_(vae->parameters(), 1.0);
     opt.step();
@@ -138,7 +138,7 @@ int main(int argc, char** argv) {
     const torch::Tensor x = torch::randn({batch, 100, 3}).cumsum(1) * 0.003;
     const auto step = [&] {
       opt.zero_grad();
-      const auto out = fast->forward(x, true);
+      const auto out = fast->forward(x, torch::randn({x.size(0), fast->options().latent}));
       strand_vae_loss(out.recon * 10.0, x * 10.0, out.mu, out.logvar, {}, 100).at("loss").backward();
       opt.step();
     };

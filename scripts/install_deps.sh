@@ -31,7 +31,7 @@ case "$TORCH" in debian|pip) ;; *) echo "install_deps: --torch must be debian or
 
 PKGS=(
   build-essential cmake ninja-build ccache pkg-config
-  libtorch-dev libopenblas0-openmp
+  libtorch-dev libopenblas0-openmp libgloo-dev
   libeigen3-dev libyaml-cpp-dev libspdlog-dev libfmt-dev libhdf5-dev libcli11-dev catch2
   libpng-dev libnanoflann-dev nlohmann-json3-dev
 )

@@ -35,3 +35,14 @@ foreach(tool train_vae train_diffusion)
            ${CMAKE_BINARY_DIR}/test_scratch/kill_${tool} ${tool} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(${tool}_survives_sigkill PROPERTIES TIMEOUT 600)
 endforeach()
+# Data-parallel training (issue 36): 2 Gloo ranks against one process, resume 2 → 1, a rank killed or
+# stopped, haar_launch and (where installed) torchrun. compare_weights is its tolerance check.
+add_executable(compare_weights ${CMAKE_CURRENT_SOURCE_DIR}/compare_weights.cpp)
+target_link_libraries(compare_weights PRIVATE haar)
+target_compile_options(compare_weights PRIVATE ${HAAR_WARNINGS})
+haar_reuse_pch(compare_weights)
+foreach(tool train_vae train_diffusion)
+  add_test(NAME ${tool}_data_parallel COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_data_parallel.sh ${CMAKE_BINARY_DIR}
+           ${CMAKE_BINARY_DIR}/test_scratch/data_parallel_${tool} ${tool} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(${tool}_data_parallel PROPERTIES TIMEOUT 600)
+endforeach()

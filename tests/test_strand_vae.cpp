@@ -74,7 +74,7 @@ TEST_CASE("VAE shapes: roots stay at zero, bad shapes are refused", "[vae]") {
     o.decoder = dec;
     haar::StrandVAE vae(o);
     const torch::Tensor x = torch::randn({5, 100, 3}) * 0.01;
-    const auto out = vae->forward(x, true);
+    const auto out = vae->forward(x, torch::randn({5, 64}));
     CHECK(out.recon.sizes() == torch::IntArrayRef({5, 100, 3}));
     CHECK(out.mu.sizes() == torch::IntArrayRef({5, 64}));
     CHECK(out.recon.select(1, 0).abs().max().item<float>() == 0.f);
@@ -141,7 +141,7 @@ TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by dec
   haar::StrandVAE vae(pca_options(4));
   CHECK(vae->fit_pca(x) == Approx(1.0).epsilon(1e-6));  // the plane is all the variance there is
   torch::NoGradGuard no_grad;
-  const auto out = vae->forward(x, false);
+  const auto out = vae->forward(x, torch::Tensor());
   CHECK((out.recon - x).abs().max().item<float>() < 1e-5f);
   CHECK(out.recon.select(1, 0).abs().max().item<float>() == 0.f);
   const torch::Tensor c = vae->named_buffers()["encoder.components"];
@@ -152,7 +152,7 @@ TEST_CASE("pca codec: a planar strand set is fitted exactly, orthonormal, by dec
   CHECK(var[0].item<float>() == Approx(4.0).epsilon(0.06));
   CHECK(var[1].item<float>() == Approx(0.25).epsilon(0.06));
   CHECK(var.slice(0, 2).max().item<float>() < 1e-8f);
-  CHECK((vae->forward(x, true).z - out.mu).abs().max().item<float>() < 1e-3f);
+  CHECK((vae->forward(x, torch::randn({x.size(0), 4})).z - out.mu).abs().max().item<float>() < 1e-3f);
   // Deterministic: a second fit gives the same basis, signs included.
   haar::StrandVAE again(pca_options(4));
   again->fit_pca(x);

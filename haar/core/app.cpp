@@ -46,6 +46,10 @@ void add_training_options(CLI::App& app, TrainingFlags& f, const std::string& co
       ->check(CLI::Range(0.0, 1e7));
   app.add_option("--set", f.set, "Override a config key, repeatable: --set data.batch_size=8 --set model.unet.model_channels=16");
   app.add_flag("--resume", f.resume, "Continue the run in --out from its newest checkpoint");
+  app.add_option("--dist-timeout", f.dist_timeout_s,
+                 "Data parallel (torchrun/SLURM environment): seconds a rank waits for the others before it stops, naming them")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1e6));
 }
 
 ConfigReader read_training_config(const TrainingFlags& flags) {
@@ -128,7 +132,7 @@ PriorSampling resolve_prior_options(const PriorFlags& f, const PriorSampling& mo
 void add_common_options(CLI::App& app, CommonOptions& o) {
   app.option_defaults()->always_capture_default();
   app.add_option("--device", o.device, "Compute device: auto|cpu|cuda|cuda:N")->capture_default_str();
-  app.add_option("--threads", o.threads, "Intra-op CPU threads (0 = all cores)")->capture_default_str();
+  app.add_option("--threads", o.threads, "Intra-op CPU threads (0 = all cores, shared by the ranks of a data-parallel run on this machine)")->capture_default_str();
   app.add_option("--seed", o.seed, "Random seed (same seed, same result)")->capture_default_str();
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error|off")->capture_default_str();
   app.add_option("--log-file", o.log_file, "Also write the log to this file");
@@ -162,6 +166,9 @@ int exit_code_for_current_exception(std::string* message) {
   } catch (const ShapeError& e) {
     *message = e.what();
     return 4;
+  } catch (const DistributedError& e) {
+    *message = e.what();
+    return 5;
   } catch (const std::bad_alloc&) {
     *message = out_of_memory_message();
     return 1;

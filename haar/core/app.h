@@ -1,7 +1,8 @@
 #pragma once
 // What every haar executable shares: the common flags (--device, --threads, --seed, --log-level,
 // --log-file) and one entry point that turns exceptions into a one-line error and an exit code:
-//   0 ok · 1 unexpected error · 2 bad config/flag · 3 unreadable/unwritable file · 4 bad shapes/data.
+//   0 ok · 1 unexpected error · 2 bad config/flag · 3 unreadable/unwritable file · 4 bad shapes/data ·
+//   5 another rank of a data-parallel run failed or stopped answering.
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <functional>
@@ -28,6 +29,7 @@ struct TrainingFlags {
   std::string config, out, dataset;
   std::int64_t steps = 0;
   double time_limit_minutes = 0;  // 0 = none
+  double dist_timeout_s = 1800;   // data parallel: how long a rank waits for the others
   std::vector<std::string> set;   // --set KEY=VALUE overrides of the config
   bool resume = false;
 };

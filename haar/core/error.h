@@ -26,4 +26,9 @@ struct ShapeError : Error {
   using Error::Error;
 };
 
+// Another rank of a data-parallel run failed, stopped answering or disagrees with this one. Apps exit with code 5.
+struct DistributedError : Error {
+  using Error::Error;
+};
+
 }  // namespace haar

@@ -44,6 +44,13 @@ void init_logging(const std::string& level, const std::string& log_file) {
   spdlog::set_default_logger(logger);
 }
 
+void set_log_rank(int rank) {
+  const std::string pattern = "[%H:%M:%S.%e] [rank " + std::to_string(rank) + "] [%^%l%$] %v";
+  spdlog::default_logger()->set_pattern(pattern);
+  if (file_logger()) file_logger()->set_pattern(pattern);
+  if (rank != 0 && spdlog::default_logger()->level() < spdlog::level::warn) spdlog::default_logger()->set_level(spdlog::level::warn);
+}
+
 void log_error_to_file(const std::string& line) {
   if (!file_logger()) return;
   file_logger()->error(line);

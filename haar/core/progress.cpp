@@ -12,7 +12,8 @@ Progress::Progress(std::string label, std::int64_t total, double log_interval_s)
     : label_(std::move(label)),
       total_(std::max<std::int64_t>(total, 0)),
       log_interval_s_(log_interval_s),
-      tty_(::isatty(STDERR_FILENO) != 0),
+      // A bar is info: below the log level (--log-level warn, the other ranks of a data-parallel run) there is none.
+      tty_(::isatty(STDERR_FILENO) != 0 && spdlog::should_log(spdlog::level::info)),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 

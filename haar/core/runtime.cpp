@@ -53,7 +53,10 @@ int hardware_threads() {
 }
 
 int set_threads(int n) {
-  const int threads = n <= 0 ? hardware_threads() : n;
+  // Ranks sharing a machine (torchrun and haar_launch set LOCAL_WORLD_SIZE) share its cores.
+  int sharing = 1;
+  if (const char* local = std::getenv("LOCAL_WORLD_SIZE")) sharing = std::max(1, std::atoi(local));
+  const int threads = n <= 0 ? std::max(1, hardware_threads() / sharing) : n;
   torch::set_num_threads(threads);
   return threads;
 }

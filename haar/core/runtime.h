@@ -14,7 +14,8 @@ namespace haar {
 std::string select_device(const std::string& spec);
 bool cuda_available();
 
-// n <= 0 means all hardware threads. LibTorch defaults to half the cores (1 on a 2-core machine).
+// n <= 0 means all hardware threads, shared by the LOCAL_WORLD_SIZE ranks of a data-parallel run on one
+// machine. LibTorch defaults to half the cores (1 on a 2-core machine).
 int set_threads(int n);
 int hardware_threads();
 

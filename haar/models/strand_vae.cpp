@@ -62,10 +62,12 @@ void StrandVAEImpl::set_decoder_precision(Precision p) {
   decoder_->to(decoder_dtype_);
 }
 
-StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, bool sample) {
+StrandVAEOutput StrandVAEImpl::forward(const torch::Tensor& strands, const torch::Tensor& noise) {
   StrandVAEOutput out;
   std::tie(out.mu, out.logvar) = encode(strands);
-  out.z = sample ? out.mu + torch::exp(0.5 * out.logvar) * torch::randn_like(out.mu) : out.mu;
+  if (noise.defined() && !noise.sizes().equals(out.mu.sizes()))
+    throw ShapeError("strand VAE: noise must be " + c10::str(out.mu.sizes()) + ", got " + c10::str(noise.sizes()));
+  out.z = noise.defined() ? out.mu + torch::exp(0.5 * out.logvar) * noise : out.mu;
   out.recon = decode(out.z);
   return out;
 }

@@ -44,8 +44,10 @@ class StrandVAEImpl : public torch::nn::Module {
   std::pair<torch::Tensor, torch::Tensor> encode(const torch::Tensor& strands);
   // z [B, latent] -> strands [B, P, 3] (metres): the prefix sum of the decoded segments from a zero root.
   torch::Tensor decode(const torch::Tensor& z);
-  // Encodes, samples z = μ + σ·ε when `sample` (training) or takes z = μ, and decodes.
-  StrandVAEOutput forward(const torch::Tensor& strands, bool sample);
+  // Encodes, samples z = μ + exp(logvar / 2) · noise with noise [B, latent] (training; undefined: z = μ),
+  // and decodes. The caller draws the noise: training draws it for a whole global batch, so that a rank's
+  // shard of it sees the same numbers whatever the number of ranks.
+  StrandVAEOutput forward(const torch::Tensor& strands, const torch::Tensor& noise);
 
   // pca codec only: fits the shared basis to strands [N, P, 3] (metres) in closed form; returns the
   // share of the strands' variance the latent keeps.

@@ -294,6 +294,9 @@ std::pair<torch::Tensor, torch::Tensor> jitter_maps(const torch::Tensor& maps, c
 
 bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir, bool resume, torch::Device device) {
   DiffusionTrainingConfig c = c0;
+  const std::string fingerprint = c.resolved_yaml + "\ndata " + c.data.dataset + " " + c.data.latents + "\nsteps " +
+                                  std::to_string(c.train.steps) + "\nseed " + std::to_string(c.train.seed) + "\nout " + run_dir.string();
+  const std::shared_ptr<ProcessGroup> group = join_training_group(c.train, device, fingerprint, c.data.batch_size, "data.batch_size");
   refuse_existing_run(run_dir, resume);
   const Dataset dataset(c.data.dataset);
   const int P = c.model.guide_resolution;
@@ -302,7 +305,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const int T = store.T();
 
   const WarmStart warm = c.init_from.empty() ? WarmStart{} : warm_start_state(c, store);
-  start_run_dir(run_dir, c.resolved_yaml);
+  start_run_dir(run_dir, c.resolved_yaml, group.get());
   const SplitMaps train = load_split(dataset, store, Split::Train, c.data.max_train_hairstyles);
   const SplitMaps val = load_split(dataset, store, Split::Val, c.data.max_val_hairstyles);
   if (!train.maps.defined()) throw IoError(c.data.dataset + ": no captioned training hairstyles");
@@ -311,6 +314,9 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   fs::path vocab = c.model.vocab;
   if (c.model.text != TextSource::Precomputed && vocab.empty()) {
     vocab = run_dir / "vocab.txt";
+    // Rank 0 writes it; another rank without a shared filesystem writes the same one (a function of the captions).
+    if ((!group || group->is_main()) && !fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
+    if (group) group->barrier("waiting for rank 0's vocabulary");
     if (!fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
   }
   std::int64_t vocab_size = c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(vocab).size();
@@ -337,7 +343,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
         if (prior_mean_init.defined()) net->prior->set_mean(prior_mean_init);
         return std::static_pointer_cast<torch::nn::Module>(net.ptr());
       },
-      c.train, run_dir, device);
+      c.train, run_dir, device, group);
   trainer.set_run_info(c.resolved_yaml + "\n# measured latent scale: " + std::to_string(c.model.latent_scale) + "\n");
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
   auto* model = dynamic_cast<HaarDiffusionImpl*>(&trainer.model());
@@ -346,15 +352,27 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const std::int64_t N = train.maps.size(0), B = c.data.batch_size, k2 = (T / P) * (T / P);
   const double sd = c.model.denoiser.sigma_data;
 
-  const auto batch_loss = [&](HaarDiffusionImpl& net, const torch::Tensor& maps, const TextCondition& cond) {
-    const auto [x0, m] = jitter_maps(maps, mask, torch::randint(k2, {maps.size(0), P, P}, torch::kLong), P);
-    const std::int64_t b = x0.size(0);
+  // The random draws of a global batch of b hairstyles after their choice (jitter, σ, noise), in one
+  // order whatever the number of ranks; a rank takes the rows of its shard.
+  struct NoiseDraws {
+    torch::Tensor offsets, sigma, noise;
+    NoiseDraws rows(const torch::indexing::Slice& r) const { return {offsets.index({r}), sigma.index({r}), noise.index({r})}; }
+  };
+  const std::int64_t C = train.maps.size(1);
+  const auto draw_noise = [&](std::int64_t b) {
+    NoiseDraws d;
+    d.offsets = torch::randint(k2, {b, P, P}, torch::kLong);
     // Stratified u: one draw per 1/b-wide stratum, in random order (lower variance than i.i.d.).
     const torch::Tensor u = ((torch::arange(b, torch::kDouble) + torch::rand({b}, torch::kDouble)) / b).index({torch::randperm(b)});
-    const torch::Tensor sigma = to_device(training_sigmas(u, c.data, sd), device);
+    d.sigma = to_device(training_sigmas(u, c.data, sd), device);
+    d.noise = torch::randn({b, C, P, P}, torch::TensorOptions().device(device));
+    return d;
+  };
+  const auto batch_loss = [&](HaarDiffusionImpl& net, const torch::Tensor& maps, const NoiseDraws& d, const TextCondition& cond) {
+    const auto [x0, m] = jitter_maps(maps, mask, d.offsets, P);
     const torch::Tensor m_dev = to_device(m, device);
     const torch::Tensor x = c.model.normalizer.normalise(to_device(x0, device), m_dev);  // jittered on the CPU: only [B, C, P, P] moves
-    return net.losses(x, torch::randn_like(x), sigma, cond, m_dev, c.prior_only);
+    return net.losses(x, d.noise, d.sigma, cond, m_dev, c.prior_only);
   };
   // What a step logs beside `loss` (the objective): its terms, when there are several.
   const auto add_terms = [&](auto& out, const DiffusionLoss& l, auto value) {
@@ -374,7 +392,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
     for (std::int64_t s = 0; s < n; s += B) {
       const std::int64_t e = std::min(n, s + B);
       const torch::Tensor rows = torch::tensor(std::vector<std::int64_t>(val.captions.first.begin() + s, val.captions.first.begin() + e));
-      const DiffusionLoss l = batch_loss(*ema, val.maps.slice(0, s, e), val_conditions->rows(*ema, rows));
+      const DiffusionLoss l = batch_loss(*ema, val.maps.slice(0, s, e), draw_noise(e - s), val_conditions->rows(*ema, rows));
       const double w = static_cast<double>(e - s) / static_cast<double>(n);
       std::map<std::string, double> part{{"loss", l.total.item<double>()}};
       add_terms(part, l, [](const torch::Tensor& t) { return t.item<double>(); });
@@ -406,17 +424,21 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   });
 
   const bool finished = trainer.run([&](std::int64_t, int) {
-    // The trainer seeded LibTorch for this step: hairstyles, captions, jitter, σ and noise are a function of (seed, step).
+    // The trainer seeded LibTorch for this step: hairstyles, captions, jitter, σ and noise of the global
+    // batch are a function of (seed, step); this rank computes its shard of it.
     const torch::Tensor idx = torch::randint(N, {B}, torch::kLong);
     const torch::Tensor caption = first.index({idx}) + (torch::rand({B}, torch::kDouble) * count.index({idx}).to(torch::kDouble)).to(torch::kLong);
-    TextCondition cond = conditions.rows(*model, caption);
-    cond = drop_condition(cond, (torch::rand({B}) < c.data.condition_dropout).to(device));
-    const DiffusionLoss l = batch_loss(*model, train.maps.index_select(0, idx), cond);
+    const torch::Tensor drop = torch::rand({B}) < c.data.condition_dropout;
+    const NoiseDraws draws = draw_noise(B);
+    const auto rows = trainer.shard(B);
+    const TextCondition cond = drop_condition(conditions.rows(*model, caption.index({rows})), drop.index({rows}).to(device));
+    const DiffusionLoss l = batch_loss(*model, train.maps.index_select(0, idx.index({rows})), draws.rows(rows), cond);
     LossTerms terms{{"loss", l.total}};
     add_terms(terms, l, [](const torch::Tensor& t) { return t.detach(); });
     return terms;
   });
   if (!finished) return false;
+  if (!trainer.is_main()) return true;  // rank 0 writes the model
   // The guidance the previews were judged at is the one the model is meant to be sampled with.
   save_diffusion_model(run_dir / "model", c.model, *ema, store.vae_file(), vocab, c.preview.cfg_scale);
   spdlog::info("model {}", (run_dir / "model").string());

@@ -17,6 +17,7 @@
 #include "haar/core/atomic_file.h"
 #include "haar/core/config.h"
 #include "haar/core/error.h"
+#include "haar/core/logging.h"
 #include "haar/core/progress.h"
 #include "haar/core/rng.h"
 #include "haar/core/runtime.h"
@@ -100,6 +101,7 @@ TrainConfig read_train_config(ConfigReader c) {
   t.validate_every = c.get_in_range<std::int64_t>("validate_every", t.validate_every, 0, std::int64_t{1} << 40);
   t.preview_every = c.get_in_range<std::int64_t>("preview_every", t.preview_every, 0, std::int64_t{1} << 40);
   t.precision = precision_from_string(c.get_choice("precision", "fp32", {"fp32", "bf16"}));
+  t.bucket_mb = c.get_in_range("bucket_mb", t.bucket_mb, 0.001, 4096.0);
   c.finish();
   return t;
 }
@@ -109,14 +111,37 @@ void refuse_existing_run(const fs::path& run_dir, bool resume) {
     throw ConfigError(run_dir.string() + " already holds a run; pass --resume to continue it or choose another --out");
 }
 
-void start_run_dir(const fs::path& run_dir, const std::string& resolved_yaml) {
-  fs::create_directories(run_dir);
-  write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << resolved_yaml << '\n'; }, false);
+void start_run_dir(const fs::path& run_dir, const std::string& resolved_yaml, ProcessGroup* group) {
+  if (!group || group->is_main()) {
+    fs::create_directories(run_dir);
+    write_file_atomic(run_dir / "config.yaml", [&](std::ostream& out) { out << resolved_yaml << '\n'; }, false);
+  }
+  if (group) group->barrier("waiting for rank 0 to create the run directory");
+  fs::create_directories(run_dir);  // a rank on another machine without a shared filesystem
+}
+
+std::shared_ptr<ProcessGroup> join_training_group(const TrainConfig& config, torch::Device& device, const std::string& fingerprint,
+                                                  std::int64_t global_batch, const std::string& batch_key) {
+  const std::optional<LaunchEnvironment> env = launch_environment();
+  if (!env) return nullptr;
+  set_log_rank(env->rank);
+  if (device.is_cuda() && !device.has_index()) {
+    const int visible = static_cast<int>(torch::cuda::device_count());
+    if (env->local_rank >= visible)
+      throw ConfigError("rank " + std::to_string(env->rank) + ": LOCAL_RANK " + std::to_string(env->local_rank) + " has no GPU (" +
+                        std::to_string(visible) + " visible); start at most one rank per GPU on each machine");
+    device = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(env->local_rank));
+  }
+  if (global_batch % env->world_size != 0)
+    throw ConfigError(batch_key + " " + std::to_string(global_batch) + " does not split evenly over " + std::to_string(env->world_size) +
+                      " ranks; choose a multiple of the world size (the batch is the global one, shared by all ranks)");
+  const auto timeout = std::chrono::milliseconds(static_cast<std::int64_t>(config.dist_timeout_s * 1000.0));
+  return std::make_shared<ProcessGroup>(*env, device, timeout, fingerprint);
 }
 
 Trainer::Trainer(const ModelFactory& make_model, const TrainConfig& config, const fs::path& run_dir,
-                 torch::Device device)
-    : config_(config), run_dir_(run_dir), device_(device) {
+                 torch::Device device, std::shared_ptr<ProcessGroup> group)
+    : config_(config), run_dir_(run_dir), device_(device), group_(std::move(group)) {
   // Both copies start from the same seeded initialisation.
   torch::manual_seed(derive_seed(config.seed, "train/init"));
   model_ = make_model();
@@ -148,7 +173,72 @@ Trainer::Trainer(const ModelFactory& make_model, const TrainConfig& config, cons
   torch::optim::AdamWOptions opts(config.lr);
   opts.betas({config.beta1, config.beta2}).eps(config.eps).weight_decay(config.weight_decay);
   optimizer_ = std::make_unique<torch::optim::AdamW>(model_->parameters(true), opts);
-  fs::create_directories(run_dir_ / kCheckpointDir);
+  if (is_main()) fs::create_directories(run_dir_ / kCheckpointDir);
+  if (group_) {
+    synchronise_ranks();
+    buckets_ = std::make_unique<GradientBuckets>(model_->parameters(true), *group_,
+                                                 static_cast<std::int64_t>(config_.bucket_mb * 1024.0 * 1024.0));
+    spdlog::info("data parallel over {} ranks ({}): {} gradient buckets of up to {:g} MB", group_->size(), group_->backend_name(),
+                 buckets_->size(), config_.bucket_mb);
+  }
+}
+
+Trainer::~Trainer() = default;
+
+torch::indexing::Slice Trainer::shard(std::int64_t global) const {
+  if (!group_) return torch::indexing::Slice(0, global);
+  const std::int64_t n = group_->size(), r = group_->rank();
+  if (global % n != 0)
+    throw ShapeError("training: a batch of " + std::to_string(global) + " does not split over " + std::to_string(n) + " ranks");
+  return torch::indexing::Slice(global / n * r, global / n * (r + 1));
+}
+
+namespace {
+// Parameters and buffers of a module, in registration order.
+std::vector<torch::Tensor> state_tensors(torch::nn::Module& m) {
+  std::vector<torch::Tensor> out = m.parameters(true);
+  for (const auto& b : m.buffers(true)) out.push_back(b);
+  return out;
+}
+}  // namespace
+
+void Trainer::synchronise_ranks() {
+  torch::NoGradGuard no_grad;
+  torch::Tensor steps = torch::tensor({step_, -step_}, torch::kLong).to(device_);
+  group_->all_reduce(steps, Reduction::Max, "the resume check");
+  const std::int64_t latest = steps[0].item<std::int64_t>(), earliest = -steps[1].item<std::int64_t>();
+  if (latest != earliest)
+    throw DistributedError("rank " + std::to_string(group_->rank()) + ": the ranks start at different steps (" + std::to_string(earliest) + " to " +
+                           std::to_string(latest) + ", here " + std::to_string(step_) + "); every rank must read " + run_dir_.string() +
+                           ": put --out on a filesystem all machines share");
+  for (torch::nn::Module* m : {model_.get(), ema_.get()})
+    for (torch::Tensor t : state_tensors(*m)) {
+      torch::Tensor data = t.detach();
+      group_->broadcast(data, "the broadcast of rank 0's parameters");
+    }
+  torch::Tensor updates = torch::tensor({ema_updates_}, torch::kLong).to(device_);
+  group_->broadcast(updates, "the broadcast of rank 0's parameters");
+  ema_updates_ = updates.item<std::int64_t>();
+  group_->set_step(step_);
+}
+
+void Trainer::reduce_metrics(std::map<std::string, double>& logged) {
+  std::vector<double> values;
+  for (const auto& kv : logged) values.push_back(kv.second);
+  torch::Tensor t = torch::tensor(values, torch::kDouble).to(device_);
+  group_->all_reduce(t, Reduction::Sum, "the loss all-reduce");
+  t = t.cpu().contiguous() / static_cast<double>(group_->size());
+  const double* mean = t.data_ptr<double>();
+  std::size_t i = 0;
+  for (auto& kv : logged) kv.second = mean[i++];
+}
+
+std::pair<bool, bool> Trainer::any_rank(bool a, bool b) {
+  if (!group_) return {a, b};
+  torch::Tensor t = torch::tensor({a ? 1L : 0L, b ? 1L : 0L}, torch::kLong).to(device_);
+  group_->all_reduce(t, Reduction::Max, "the stop check");
+  t = t.cpu();
+  return {t[0].item<std::int64_t>() != 0, t[1].item<std::int64_t>() != 0};
 }
 
 std::vector<fs::path> Trainer::checkpoints() const {
@@ -187,6 +277,17 @@ void Trainer::remove_stale_temporaries() const {
 fs::path Trainer::save_checkpoint() {
   const fs::path dir = run_dir_ / kCheckpointDir;
   const fs::path target = dir / step_name(step_);
+  std::vector<torch::Tensor> state = state_tensors(*model_);
+  for (const auto& t : state_tensors(*ema_)) state.push_back(t);
+  const std::int64_t checksum = tensor_checksum(state);
+  if (group_) {
+    torch::Tensor sums = torch::tensor({checksum, -checksum}, torch::kLong).to(device_);
+    group_->all_reduce(sums, Reduction::Max, "the parameter check");
+    if (sums[0].item<std::int64_t>() != -sums[1].item<std::int64_t>())
+      throw DistributedError("rank " + std::to_string(group_->rank()) + ": the ranks' parameters differ at step " + std::to_string(step_) +
+                             " (checksum here " + std::to_string(checksum) + "); data parallelism broke: report it with the config");
+    if (!group_->is_main()) return target;
+  }
   const fs::path tmp = dir / (step_name(step_) + ".tmp." + std::to_string(::getpid()));
   fs::remove_all(tmp);
   fs::create_directories(tmp);
@@ -197,7 +298,12 @@ fs::path Trainer::save_checkpoint() {
     torch::serialize::OutputArchive archive;
     optimizer_->save(archive);
     archive.save_to((tmp / "optimizer.pt").string());
-    nlohmann::json j = {{"step", step_}, {"ema_updates", ema_updates_}, {"seed", config_.seed}, {"run_info", run_info_}};
+    nlohmann::json j = {{"step", step_},
+                        {"ema_updates", ema_updates_},
+                        {"seed", config_.seed},
+                        {"world_size", group_ ? group_->size() : 1},
+                        {"parameter_checksum", checksum},
+                        {"run_info", run_info_}};
     write_file_atomic(tmp / "trainer.json", [&](std::ostream& out) { out << j.dump(2) << '\n'; }, false);
     if (fs::exists(target)) fs::remove_all(target);
     fs::rename(tmp, target);
@@ -218,7 +324,7 @@ void Trainer::trim_metrics_log() {
   // them when there is none: a run killed before its first checkpoint starts again from step 0).
   hooks_logged_.emplace();
   const fs::path log = run_dir_ / "metrics.jsonl";
-  if (!fs::exists(log)) return;
+  if (!is_main() || !fs::exists(log)) return;
   std::ifstream in(log);
   std::ostringstream kept;
   for (std::string line; std::getline(in, line);) {
@@ -238,9 +344,12 @@ void Trainer::trim_metrics_log() {
 }
 
 bool Trainer::resume() {
-  remove_stale_temporaries();
+  if (is_main()) remove_stale_temporaries();
   const auto all = checkpoints();
-  if (all.empty()) return false;  // run() trims the log of a run killed before its first checkpoint
+  if (all.empty()) {  // run() trims the log of a run killed before its first checkpoint
+    if (group_) synchronise_ranks();
+    return false;
+  }
   const fs::path dir = all.back();
   nlohmann::json j;
   std::uint64_t seed = 0;
@@ -267,6 +376,7 @@ bool Trainer::resume() {
     throw IoError((dir / "optimizer.pt").string() + ": unreadable optimizer state: " + e.what_without_backtrace());
   }
   trim_metrics_log();
+  if (group_) synchronise_ranks();
   spdlog::info("resumed from {} (step {})", dir.string(), step_);
   return true;
 }
@@ -277,8 +387,10 @@ void Trainer::optimizer_step(const LossFn& loss, std::map<std::string, double>& 
   torch::manual_seed(derive_seed(config_.seed, "train/step", static_cast<std::uint64_t>(step_)));
   model_->train();
   optimizer_->zero_grad();
+  if (group_) group_->set_step(step_);
   const double scale = 1.0 / config_.grad_accumulation;
   for (int micro = 0; micro < config_.grad_accumulation; ++micro) {
+    if (buckets_ && micro + 1 == config_.grad_accumulation) buckets_->arm(true);
     LossTerms terms;
     {
       std::optional<AutocastGuard> autocast;  // around the forward only: backward replays its casts
@@ -290,6 +402,8 @@ void Trainer::optimizer_step(const LossFn& loss, std::map<std::string, double>& 
     (it->second * scale).backward();
     for (const auto& [name, value] : terms) logged[name] += value.detach().item<double>() * scale;
   }
+  if (buckets_) buckets_->finish();
+  if (group_) reduce_metrics(logged);
   if (!std::isfinite(logged["loss"]))
     throw ShapeError("training diverged at step " + std::to_string(step_) +
                      " (loss is not finite); lower train.lr or raise train.grad_clip's strictness");
@@ -304,6 +418,7 @@ void Trainer::optimizer_step(const LossFn& loss, std::map<std::string, double>& 
 }
 
 void Trainer::log_metrics(const std::map<std::string, double>& metrics) {
+  if (!is_main()) return;
   nlohmann::json j;
   j["step"] = step_;
   for (const auto& [k, v] : metrics) j[k] = v;
@@ -313,7 +428,7 @@ void Trainer::log_metrics(const std::map<std::string, double>& metrics) {
 }
 
 void Trainer::run_hook(const HookFn& hook, const char* what) {
-  if (!hook) return;
+  if (!hook || !is_main()) return;  // the EMA is the same on every rank
   torch::NoGradGuard no_grad;
   std::map<std::string, double> metrics;
   try {
@@ -362,7 +477,8 @@ bool Trainer::run(const LossFn& loss) {
     for (const auto& [k, v] : logged) window[k] += v;
     ++in_window;
     progress.set(step_);
-    const bool timed_out = out_of_time();
+    // Agreed by all ranks, so that they stop after the same step.
+    const auto [stop_signal, timed_out] = any_rank(signals.stopped(), out_of_time());
     const bool last = step_ == config_.steps || timed_out;
     if (step_ % config_.log_every == 0 || last) {
       for (auto& kv : window) kv.second /= static_cast<double>(in_window);
@@ -375,7 +491,7 @@ bool Trainer::run(const LossFn& loss) {
     if (step_ % config_.checkpoint_every == 0 || last) save_checkpoint();
     if ((config_.validate_every && step_ % config_.validate_every == 0) || last) run_hook(validate_, "val");
     if ((config_.preview_every && step_ % config_.preview_every == 0) || last) run_hook(preview_, "preview");
-    if (signals.stopped() && !last) {
+    if (stop_signal && !last) {
       progress.done();
       spdlog::warn("stopped by signal at step {}; resume with --resume", step_);
       save_checkpoint();

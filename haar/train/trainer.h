@@ -6,6 +6,13 @@
 // Randomness is stateless: before the work of step k the trainer seeds LibTorch's generator with
 // derive_seed(seed, "train/step", k), and batch functions draw their data from (seed, k) the same way,
 // so a resumed run repeats exactly what the uninterrupted run would have done — no RNG state to save.
+//
+// Data parallel (a ProcessGroup given): every rank starts from rank 0's parameters, draws the random
+// numbers of each whole global batch and computes the rows of its shard (shard()), so that the run does not
+// depend on the number of ranks; gradients are averaged in buckets during backward (GradientBuckets), loss
+// terms averaged before logging, and a stop (signal, time limit) agreed on by all ranks. Rank 0 alone writes
+// checkpoints, metrics and previews; at each checkpoint the ranks check that their parameters are
+// bit-identical.
 #include <torch/torch.h>
 
 #include <filesystem>
@@ -17,6 +24,8 @@
 #include <string>
 
 #include "haar/core/precision.h"
+#include "haar/train/gradient_buckets.h"
+#include "haar/train/process_group.h"
 #include "haar/train/schedules.h"
 
 namespace haar {
@@ -43,6 +52,10 @@ struct TrainConfig {
   // Seconds of training after which run() ends at the next finished step as if it were the last (a
   // checkpoint, validation, preview, and the caller writes its model); 0 = none. Set by --time-limit.
   double time_limit_s = 0;
+  // Data parallel: the gradient all-reduce's bucket size (PyTorch DDP's bucket_cap_mb), and how long a rank
+  // waits for the others before it stops with an error naming them (set by --dist-timeout).
+  double bucket_mb = 25;
+  double dist_timeout_s = 1800;
 };
 
 // Reads (and finishes) a `train:` section.
@@ -51,8 +64,16 @@ TrainConfig read_train_config(ConfigReader section);
 // A new run refuses a directory that already holds checkpoints (ConfigError naming --resume).
 void refuse_existing_run(const std::filesystem::path& run_dir, bool resume);
 // Creates the run directory with the resolved config as config.yaml; call it once the inputs are
-// checked, so a bad path leaves no run directory behind.
-void start_run_dir(const std::filesystem::path& run_dir, const std::string& resolved_yaml);
+// checked, so a bad path leaves no run directory behind. In a data-parallel run (group) rank 0 writes it
+// and the others wait for it.
+void start_run_dir(const std::filesystem::path& run_dir, const std::string& resolved_yaml, ProcessGroup* group = nullptr);
+
+// The process group of a data-parallel run where a launcher's environment describes one (nullptr
+// otherwise), for `device` (CUDA: this rank's LOCAL_RANK device). The ranks check that they run the
+// same `fingerprint` (the resolved config and the flags that change the run) and that `global_batch`
+// splits evenly over them (ConfigError naming `batch_key`). Non-zero ranks log warnings and errors only.
+std::shared_ptr<ProcessGroup> join_training_group(const TrainConfig& config, torch::Device& device, const std::string& fingerprint,
+                                                  std::int64_t global_batch, const std::string& batch_key);
 
 // Loss terms of one micro-batch: "loss" (required, with a graph) plus any others to log.
 using LossTerms = std::map<std::string, torch::Tensor>;
@@ -67,13 +88,18 @@ class Trainer {
 
   // Builds the trained model and its EMA copy from `make_model` (same architecture, EMA starts equal).
   Trainer(const ModelFactory& make_model, const TrainConfig& config, const std::filesystem::path& run_dir,
-          torch::Device device);
+          torch::Device device, std::shared_ptr<ProcessGroup> group = nullptr);
+  ~Trainer();
 
   torch::nn::Module& model() { return *model_; }
   torch::nn::Module& ema() { return *ema_; }
   std::shared_ptr<torch::nn::Module> model_ptr() { return model_; }
   std::shared_ptr<torch::nn::Module> ema_ptr() { return ema_; }
   std::int64_t step() const { return step_; }
+  // Rank 0 of a data-parallel run, or the only process: the one that writes files.
+  bool is_main() const { return !group_ || group_->is_main(); }
+  // This rank's rows [start, end) of a global batch of `global` samples (all of them in one process).
+  torch::indexing::Slice shard(std::int64_t global) const;
 
   void set_validation(HookFn f) { validate_ = std::move(f); }
   void set_preview(HookFn f) { preview_ = std::move(f); }
@@ -97,6 +123,12 @@ class Trainer {
 
  private:
   void remove_stale_temporaries() const;
+  // Data parallel: the ranks agree on the step and take rank 0's parameters, buffers and EMA.
+  void synchronise_ranks();
+  // Data parallel: averages the loss terms over the ranks (in place).
+  void reduce_metrics(std::map<std::string, double>& logged);
+  // Whether any rank saw each of two conditions (a stop signal, the time limit).
+  std::pair<bool, bool> any_rank(bool a, bool b);
   // Drops metrics.jsonl lines of steps after step_ and notes which hooks logged at step_.
   void trim_metrics_log();
   void optimizer_step(const LossFn& loss, std::map<std::string, double>& logged);
@@ -109,6 +141,8 @@ class Trainer {
   torch::Device device_;
   std::shared_ptr<torch::nn::Module> model_, ema_;
   std::unique_ptr<torch::optim::AdamW> optimizer_;
+  std::shared_ptr<ProcessGroup> group_;
+  std::unique_ptr<GradientBuckets> buckets_;
   std::int64_t step_ = 0, ema_updates_ = 0;
   HookFn validate_, preview_;
   std::string run_info_;

@@ -30,17 +30,26 @@ VaeDataConfig read_data_config(ConfigReader c) {
   return d;
 }
 
-// Pools are cached in the run directory so a resumed run does not regrow every hairstyle.
-StrandPool cached_pool(const fs::path& file, const std::function<StrandPool()>& build) {
-  if (fs::exists(file)) {
+// Pools are cached in the run directory so a resumed run does not regrow every hairstyle. In a
+// data-parallel run rank 0 builds it and the others read it (or, without a shared filesystem, build the
+// same pool themselves: it is a function of the seed).
+StrandPool cached_pool(const fs::path& file, const std::function<StrandPool()>& build, ProcessGroup* group) {
+  const auto load = [&]() -> std::optional<StrandPool> {
+    if (!fs::exists(file)) return std::nullopt;
     std::vector<torch::Tensor> t;
     torch::load(t, file.string());
-    if (t.size() == 3) return {t[0], t[1], t[2]};
+    if (t.size() == 3) return StrandPool{t[0], t[1], t[2]};
     throw IoError(file.string() + ": not a strand pool cache; delete it to rebuild");
+  };
+  const bool main = !group || group->is_main();
+  std::optional<StrandPool> p = main ? load() : std::nullopt;
+  if (main && !p) {
+    p = build();
+    write_path_atomic(file, [&](const fs::path& tmp) { torch::save(std::vector<torch::Tensor>{p->strands, p->texture, p->hairstyle}, tmp.string()); });
   }
-  StrandPool p = build();
-  write_path_atomic(file, [&](const fs::path& tmp) { torch::save(std::vector<torch::Tensor>{p.strands, p.texture, p.hairstyle}, tmp.string()); });
-  return p;
+  if (group) group->barrier("waiting for rank 0's strand pool");
+  if (!main) p = load();
+  return p ? *p : build();
 }
 
 ErrorTable reconstruction_errors(StrandVAEImpl& vae, const StrandPool& pool, torch::Device device) {
@@ -148,6 +157,10 @@ VaeTrainingConfig read_vae_training_config(ConfigReader& root) {
 }
 
 bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume, torch::Device device, int threads) {
+  const std::string fingerprint = c.resolved_yaml + "\ndata " + c.data.dataset + "\nsteps " + std::to_string(c.train.steps) + "\nseed " +
+                                  std::to_string(c.train.seed) + "\nout " + run_dir.string();
+  const bool pca_fit = c.model.encoder == "pca";  // closed form, on rank 0 alone; no batch to split
+  const std::shared_ptr<ProcessGroup> group = join_training_group(c.train, device, fingerprint, pca_fit ? 0 : c.data.batch_size, "data.batch_size");
   refuse_existing_run(run_dir, resume);
 
   const Head head = load_configured_head(c.head);
@@ -158,14 +171,14 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
   if (dataset.points() != c.model.points)
     throw ConfigError(c.data.dataset + " has " + std::to_string(dataset.points()) + " points per strand but model.points is " +
                       std::to_string(c.model.points));
-  start_run_dir(run_dir, c.resolved_yaml);
+  start_run_dir(run_dir, c.resolved_yaml, group.get());
   StrandPoolOptions po;
   po.per_hairstyle = c.data.per_hairstyle;
   po.threads = threads;
   po.max_hairstyles = c.data.max_train_hairstyles;
-  const StrandPool train = cached_pool(run_dir / "pool_train.pt", [&] { return build_strand_pool(dataset, scalp, Split::Train, po, c.train.seed); });
+  const StrandPool train = cached_pool(run_dir / "pool_train.pt", [&] { return build_strand_pool(dataset, scalp, Split::Train, po, c.train.seed); }, group.get());
   po.max_hairstyles = c.data.max_val_hairstyles;
-  const StrandPool val = cached_pool(run_dir / "pool_val.pt", [&] { return build_strand_pool(dataset, scalp, Split::Val, po, c.train.seed); });
+  const StrandPool val = cached_pool(run_dir / "pool_val.pt", [&] { return build_strand_pool(dataset, scalp, Split::Val, po, c.train.seed); }, group.get());
   spdlog::info("strands: {} for training, {} held out (from unseen hairstyles)", train.size(), val.size());
 
   const auto finish = [&](StrandVAE& final_model, std::int64_t step) {
@@ -179,8 +192,9 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
     spdlog::info("model {} · report {}", (run_dir / "vae.safetensors").string(), (run_dir / "report.md").string());
     return true;
   };
-  if (c.model.encoder == "pca") {
+  if (pca_fit) {
     // A linear basis has a closed-form fit: no optimiser, steps or checkpoints.
+    if (group && !group->is_main()) return true;
     StrandVAE pca(c.model);
     const double kept = pca->fit_pca(train.strands);
     pca->to(device);
@@ -188,7 +202,7 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
     return finish(pca, 0);
   }
 
-  Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(StrandVAE(c.model).ptr()); }, c.train, run_dir, device);
+  Trainer trainer([&] { return std::static_pointer_cast<torch::nn::Module>(StrandVAE(c.model).ptr()); }, c.train, run_dir, device, group);
   trainer.set_run_info(c.resolved_yaml);
   if (resume && !trainer.resume()) spdlog::info("no checkpoint in {}; starting a new run", run_dir.string());
   auto* model = dynamic_cast<StrandVAEImpl*>(&trainer.model());
@@ -202,13 +216,18 @@ bool train_vae(const VaeTrainingConfig& c, const fs::path& run_dir, bool resume,
     return std::map<std::string, double>{};
   });
   const bool finished = trainer.run([&](std::int64_t step, int) {
-    // The trainer seeded LibTorch for this step, so the batch is a function of (seed, step).
-    const torch::Tensor idx = torch::randint(train.size(), {c.data.batch_size}, torch::TensorOptions().dtype(torch::kLong)).to(device);
-    const torch::Tensor x = train_strands.index_select(0, idx);
-    const StrandVAEOutput out = model->forward(x, true);
+    // The trainer seeded LibTorch for this step, so the global batch is a function of (seed, step); this
+    // rank computes its shard of it.
+    const std::int64_t B = c.data.batch_size;
+    const torch::Tensor idx = torch::randint(train.size(), {B}, torch::TensorOptions().dtype(torch::kLong)).to(device);
+    const torch::Tensor noise = torch::randn({B, c.model.latent}, torch::TensorOptions().device(device));
+    const auto rows = trainer.shard(B);
+    const torch::Tensor x = train_strands.index_select(0, idx.index({rows}));
+    const StrandVAEOutput out = model->forward(x, noise.index({rows}));
     return strand_vae_loss(out.recon * scale, x * scale, out.mu, out.logvar, c.loss, step);
   });
   if (!finished) return false;
+  if (!trainer.is_main()) return true;  // rank 0 writes the model and its report
   StrandVAE final_model(std::dynamic_pointer_cast<StrandVAEImpl>(trainer.ema_ptr()));
   return finish(final_model, trainer.step());
 }
