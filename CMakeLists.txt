@@ -112,7 +112,9 @@ target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}
                                         HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
 target_include_directories(haar SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 if(HAAR_WITH_CUDA)
-  target_compile_definitions(haar PRIVATE HAAR_WITH_NCCL)  # c10d's NCCL backend for --device cuda (process_group.cpp)
+  # c10d's NCCL backend for --device cuda (process_group.cpp). Public: the tools reuse the library's PCH,
+  # which is valid only with the same definitions.
+  target_compile_definitions(haar PUBLIC HAAR_WITH_NCCL)
 endif()
 target_compile_options(haar PUBLIC ${HAAR_TORCH_CXX_FLAGS})
 # libstdc++ first among the tools' needed libraries: PyTorch's wheel exports copies of std::filesystem

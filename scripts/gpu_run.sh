@@ -39,7 +39,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 BUNDLE=$ROOT/.gpu_bundle
-TOOLS=(haar_tests bench_pipeline bench_unet train_diffusion haar_data haar_sample)
+TOOLS=(haar_tests bench_pipeline bench_unet train_diffusion haar_data haar_sample haar_launch compare_weights)
 
 # ---- --prepare: build and pack --------------------------------------------------------------------
 if [ "$MODE" = prepare ]; then
@@ -95,7 +95,7 @@ path_of() { if [ -x "$B/$1" ]; then echo "$B/$1"; else echo "$B/tests/$1"; fi; }
 if [ "$MODE" = dry ]; then
   B=${BIN:-$ROOT/build}
   DEVICE=cpu
-  tool() { "$(path_of "$1")" "${@:2}"; }
+  RUNNER=()
   DATA=$WORK/data/synth_train.h5
   mkdir -p "$WORK/data"
   "$B/haar_data" --log-level warn synth -n 6 --seed 1 -o "$DATA" >/dev/null
@@ -114,7 +114,7 @@ else
   python3 -c 'import torch; print("PyTorch", torch.__version__, "CUDA", torch.version.cuda, torch.cuda.get_device_name(0))' | tee "$RES/device.txt"
   LOADER=$(ls "$WORK"/lib/ld-linux-x86-64.so.* | head -1)
   # Debian 12's glibc loader runs the tools, so they need nothing of the machine's own libraries.
-  tool() { "$LOADER" --library-path "$WORK/lib:$TORCH_LIBS" "$(path_of "$1")" "${@:2}"; }
+  RUNNER=("$LOADER" --library-path "$WORK/lib:$TORCH_LIBS")
   DATA=$WORK/data/synth_train.h5
   ENCODE_RES=64
   PIPELINE=(--edit false)
@@ -122,11 +122,27 @@ else
   TRAIN=()  # the time limit is set when training starts, from what is left of the budget
 fi
 export HAAR_DATA_DIR=$ROOT/data HAAR_CONFIG_DIR=$ROOT/configs
+tool() { "${RUNNER[@]}" "$(path_of "$1")" "${@:2}"; }
+# Data parallel (issue 36): one rank in a process group (NCCL on the GPU, Gloo in the dry run) trains as one
+# process does: 6 steps of a tiny U-Net, the checkpoints compared (GPU kernels may reorder sums: 1e-4).
+data_parallel_check() {
+  local dp=(--config "$ROOT/configs/diffusion/cpu.yaml" --data "$DATA" --steps 6 --device "$DEVICE" --seed 3 --set data.batch_size=4
+            --set model.unet.model_channels=32 --set model.latents.guide_resolution=8 --set head.scalp_resolution=16
+            --set train.checkpoint_every=3 --set train.validate_every=0 --set train.preview_every=0 --set preview.steps=2)
+  local backend=gloo
+  [ "$DEVICE" = cuda ] && backend=nccl
+  tool train_diffusion "${dp[@]}" --out "$WORK/dp_one" &&
+    tool haar_launch -n 1 -- "${RUNNER[@]}" "$(path_of train_diffusion)" "${dp[@]}" --out "$WORK/dp_group" 2>&1 | tee "$WORK/dp_group.log" &&
+    grep -q "($backend backend" "$WORK/dp_group.log" &&
+    tool compare_weights "$WORK/dp_group/checkpoints/step-000000006/weights.safetensors" \
+      "$WORK/dp_one/checkpoints/step-000000006/weights.safetensors" --max-abs 1e-3 --max-rel 1e-4
+}
 
 stage "cuda tests" "$RES/cuda_tests.txt" tool haar_tests "[cuda]"
 stage "bench_pipeline" - tool bench_pipeline --device "$DEVICE" "${PIPELINE[@]}" --json "$RES/bench/pipeline.json" --md "$RES/bench/pipeline.md"
 stage "bench_unet (forward and training step)" "$RES/bench/unet.txt" tool bench_unet --device "$DEVICE" "${UNET[@]}"
 stage "encode the training set" - tool haar_data --device "$DEVICE" encode "$DATA" --vae "$ROOT/data/models/default/vae.safetensors" -r "$ENCODE_RES"
+stage "data parallel: 1 rank in a process group = 1 process" - data_parallel_check
 LABEL="train configs/diffusion/gpu.yaml"
 if [ "$MODE" != dry ]; then
   # What is left of the budget, less 45 s for writing the model, one sample and the results, caps the time box.

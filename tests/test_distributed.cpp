@@ -16,6 +16,7 @@
 #include "haar/train/gradient_buckets.h"
 #include "haar/train/local_launch.h"
 #include "haar/train/process_group.h"
+#include "torch_test_util.h"
 
 namespace {
 
@@ -57,7 +58,7 @@ std::pair<R, R> two_ranks(const std::function<R(haar::ProcessGroup&)>& body, con
 
 TEST_CASE("launch environment: torchrun's variables, SLURM's, and one-line refusals", "[distributed]") {
   CHECK_FALSE(parse({}).has_value());
-  CHECK_FALSE(parse({{"RANK", "0"}, {"WORLD_SIZE", "1"}}).has_value());  // a group of one: one process
+  CHECK(parse({{"RANK", "0"}, {"WORLD_SIZE", "1"}, {"MASTER_ADDR", "a"}, {"MASTER_PORT", "1"}})->world_size == 1);  // a group of one
   const auto t = parse({{"RANK", "3"}, {"WORLD_SIZE", "8"}, {"LOCAL_RANK", "1"}, {"LOCAL_WORLD_SIZE", "2"},
                         {"MASTER_ADDR", "node0"}, {"MASTER_PORT", "29501"}, {"TORCHELASTIC_USE_AGENT_STORE", "True"},
                         {"TORCHELASTIC_RESTART_COUNT", "2"}});
@@ -80,6 +81,7 @@ TEST_CASE("launch environment: torchrun's variables, SLURM's, and one-line refus
   CHECK_FALSE(s->agent_store);
   // torchrun's variables win over SLURM's (torchrun inside an allocation).
   CHECK(parse({{"RANK", "1"}, {"WORLD_SIZE", "2"}, {"SLURM_PROCID", "0"}, {"SLURM_NTASKS", "1"}, {"MASTER_ADDR", "a"}, {"MASTER_PORT", "1"}})->rank == 1);
+  CHECK_FALSE(parse({{"SLURM_PROCID", "0"}, {"SLURM_NTASKS", "1"}}).has_value());  // one task (sbatch without srun): one process
   using Catch::Contains;
   CHECK_THROWS_WITH(parse({{"RANK", "1"}}), Contains("RANK is set but WORLD_SIZE is not"));
   CHECK_THROWS_WITH(parse({{"RANK", "2"}, {"WORLD_SIZE", "2"}}), Contains("RANK=2 must be below the world size 2"));
@@ -170,4 +172,24 @@ TEST_CASE("rendezvous refuses a different config, a missing rank and a port in u
   CHECK_THROWS_WITH(haar::ProcessGroup(loopback(0, 2, ntohs(a.sin_port)), torch::kCPU, std::chrono::milliseconds(1500), "c"),
                     Contains("is in use on this machine"));
   ::close(fd);
+}
+
+TEST_CASE("CUDA: a group of one on the GPU uses NCCL, and its bucketed average is the gradient", "[cuda][distributed]") {
+  if (!haar::testing::cuda_visible()) return;
+  const torch::Device gpu(torch::kCUDA, 0);
+  haar::ProcessGroup g(loopback(0, 1, haar::free_tcp_port("127.0.0.1")), gpu, kTimeout, "config");
+  CHECK(std::string(g.backend_name()) == "nccl");
+  torch::Tensor t = torch::arange(5, torch::TensorOptions().dtype(torch::kFloat).device(gpu));
+  g.all_reduce(t, haar::Reduction::Sum, "test sum");
+  g.broadcast(t, "test broadcast");
+  CHECK(torch::equal(t.cpu(), torch::arange(5, torch::kFloat)));
+  torch::nn::Linear net(4, 3);
+  net->to(gpu);
+  haar::GradientBuckets buckets(net->parameters(), g, 16);
+  buckets.arm(true);
+  const torch::Tensor x = torch::ones({2, 4}, gpu);
+  net->forward(x).pow(2).sum().backward();
+  const torch::Tensor expected = net->weight.grad().clone();  // autograd's own, before the average writes back
+  buckets.finish();
+  CHECK(torch::allclose(net->weight.grad(), expected));
 }

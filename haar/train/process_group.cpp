@@ -98,6 +98,7 @@ std::optional<LaunchEnvironment> launch_environment(const std::function<const ch
   } else if (slurm_rank && slurm_world) {
     e.launcher = "SLURM";
     e.world_size = env_number("SLURM_NTASKS", *slurm_world, 1, kMaxRanks);
+    if (e.world_size == 1) return std::nullopt;  // one task: a job step, not a group (sbatch runs scripts so)
     e.rank = env_number("SLURM_PROCID", *slurm_rank, 0, kMaxRanks);
     const auto local = get("SLURM_LOCALID");
     e.local_rank = local ? env_number("SLURM_LOCALID", *local, 0, kMaxRanks) : e.rank;
@@ -116,7 +117,6 @@ std::optional<LaunchEnvironment> launch_environment(const std::function<const ch
     throw ConfigError(rank_name + "=" + std::to_string(e.rank) + " must be below the world size " + std::to_string(e.world_size));
   if (e.local_rank >= e.local_world_size)
     throw ConfigError("local rank " + std::to_string(e.local_rank) + " must be below the local world size " + std::to_string(e.local_world_size));
-  if (e.world_size == 1) return std::nullopt;
   const auto addr = get("MASTER_ADDR"), port = get("MASTER_PORT");
   if (!addr || !port)
     throw ConfigError(std::string(addr ? "MASTER_PORT" : "MASTER_ADDR") + " is not set: the ranks meet at MASTER_ADDR:MASTER_PORT" +

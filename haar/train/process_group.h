@@ -31,9 +31,11 @@ struct LaunchEnvironment {
 };
 
 // The launch environment read through `getenv` (std::getenv when empty). nullopt where no launcher set
-// one (neither RANK and WORLD_SIZE nor SLURM_PROCID and SLURM_NTASKS) or WORLD_SIZE is 1: the trainers then
-// run as one process. ConfigError naming the variable for a partial or inconsistent set. Without
-// LOCAL_RANK / LOCAL_WORLD_SIZE every rank is taken to be on one machine.
+// one (neither RANK and WORLD_SIZE nor SLURM_PROCID and SLURM_NTASKS): the trainers then run as one
+// process. A launcher's WORLD_SIZE=1 is a group of one, as in PyTorch (torchrun --nproc-per-node 1); a
+// single SLURM task is one process.
+// ConfigError naming the variable for a partial or inconsistent set. Without LOCAL_RANK /
+// LOCAL_WORLD_SIZE every rank is taken to be on one machine.
 std::optional<LaunchEnvironment> launch_environment(const std::function<const char*(const char*)>& getenv = {});
 
 // Bit-level fingerprint of tensors (the sum of their bytes read as int32 words, in int64, on their device):
