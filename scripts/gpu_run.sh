@@ -11,7 +11,8 @@
 #                                        --budget B minutes (default 9.5: one command may take 10); results
 #                                        under $OUT (or --out DIR)
 #   scripts/gpu_run.sh --dry-run         here, on the CPU: the same steps at tiny sizes, in seconds, with the
-#                                        binaries of --bin DIR (default build/) instead of the bundle
+#                                        binaries of --bin DIR (default build/) instead of the bundle;
+#                                        HAAR_KEEP=1 keeps its work folder (mktemp's) for a look at a failed stage
 #
 # The GPU machine has PyTorch 2.11 in its Python (its LibTorch and CUDA libraries are used from there), no
 # network and no Debian libraries, so the bundle brings its own, glibc's loader included. What comes back is
@@ -72,7 +73,7 @@ fi
 
 # ---- the run: here (--dry-run) or on the GPU machine ------------------------------------------------
 WORK=$(mktemp -d)
-trap 'rm -rf "$WORK"' EXIT
+trap '[ -n "${HAAR_KEEP:-}" ] || rm -rf "$WORK"' EXIT
 RES=$WORK/results
 mkdir -p "$RES/bench" "$RES/train" "$OUTDIR"
 START=$(date +%s)
@@ -133,7 +134,7 @@ data_parallel_check() {
   [ "$DEVICE" = cuda ] && backend=nccl
   tool train_diffusion "${dp[@]}" --out "$WORK/dp_one" &&
     tool haar_launch -n 1 -- "${RUNNER[@]}" "$(path_of train_diffusion)" "${dp[@]}" --out "$WORK/dp_group" 2>&1 | tee "$WORK/dp_group.log" &&
-    grep -q "($backend backend" "$WORK/dp_group.log" &&
+    grep -q "$backend backend)" "$WORK/dp_group.log" &&
     tool compare_weights "$WORK/dp_group/checkpoints/step-000000006/weights.safetensors" \
       "$WORK/dp_one/checkpoints/step-000000006/weights.safetensors" --max-abs 1e-3 --max-rel 1e-4
 }
