@@ -93,8 +93,8 @@ if [ "$MODE" = regress ]; then
       echo "| $t | | | | | | corpus input fails |"; tail -30 "out/fuzz/$t.regress.log" >&2; fail=1; continue
     fi
     if [ "$t" = hdf5 ]; then
-      # libhdf5 1.10.8 has memory errors of its own that fuzzing reaches in minutes (docs/robustness.md,
-      # fuzz/findings/hdf5/); CI runs its corpus only, so that it fails on haar's defects, not libhdf5's.
+      # libhdf5 1.10.8 has memory errors of its own that fuzzing reaches in minutes (docs/robustness.md);
+      # CI runs its corpus only, so that it fails on haar's defects, not libhdf5's.
       echo "| $t | $(ls fuzz/corpus/"$t" | wc -l) inputs | | | | | ok (corpus only: libhdf5's own findings) |"
     elif [ "$SECONDS_EACH" -gt 0 ]; then
       if run_one "$t"; then summary "$t"; else summary "$t" "FINDING (out/fuzz/$t/)"; tail -30 "out/fuzz/$t.log" >&2; fail=1; fi

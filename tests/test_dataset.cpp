@@ -1,5 +1,10 @@
 #include <catch2/catch.hpp>
+#include <unistd.h>
 
+#include <csignal>
+#include <filesystem>
+
+#include "haar/core/child_probe.h"
 #include "haar/core/error.h"
 #include "haar/core/hdf5_file.h"
 #include "haar/data/augment.h"
@@ -184,4 +189,27 @@ TEST_CASE("splits follow a stable hash of the key", "[dataset]") {
   CHECK(split_for_key("abc", 0.1, 0.2) == split_for_key("abc", 0.1, 0.2));
   CHECK(split_from_string("val") == Split::Val);
   CHECK_THROWS_AS(split_from_string("dev"), ConfigError);
+}
+
+TEST_CASE("a dataset file that crashes libhdf5 is a one-line error, not a crash", "[dataset]") {
+  // fuzz/corpus/hdf5/: a use-after-free inside libhdf5 1.10.8 (H5Aexists) that segfaulted haar_data
+  // stats; the metadata is read first in a child process (core/child_probe.h).
+  const std::filesystem::path file =
+      std::filesystem::path(HAAR_TEST_DIR).parent_path() / "fuzz" / "corpus" / "hdf5" / "libhdf5-use-after-free-H5Aexists.h5";
+  REQUIRE(std::filesystem::exists(file));
+  try {
+    haar::Dataset ds(file);
+    // An HDF5 library with the bug fixed may read it, or reject it as any corrupt file.
+    SUCCEED("read without a crash");
+  } catch (const haar::IoError& e) {
+    CHECK_THAT(e.what(), Catch::Contains("libhdf5-use-after-free-H5Aexists.h5"));
+  }
+}
+
+TEST_CASE("crash_in_child reports a child's crash, exit and time-out, and nothing for a finished probe", "[core]") {
+  CHECK_FALSE(haar::crash_in_child([] {}, 10).has_value());
+  CHECK_FALSE(haar::crash_in_child([] { throw std::runtime_error("the caller repeats it"); }, 10).has_value());
+  CHECK_THAT(*haar::crash_in_child([] { std::raise(SIGSEGV); }, 10), Catch::Contains("signal 11"));
+  CHECK_THAT(*haar::crash_in_child([] { std::_Exit(3); }, 10), Catch::Contains("exit code 3"));
+  CHECK_THAT(*haar::crash_in_child([] { ::pause(); }, 0.3), Catch::Contains("did not finish"));
 }

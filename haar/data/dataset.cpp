@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "haar/core/config.h"
+#include "haar/core/child_probe.h"
 #include "haar/core/error.h"
 #include "haar/core/hdf5_file.h"
 #include "haar/core/rng.h"
@@ -300,7 +301,18 @@ void DatasetWriter::commit() {
 // ---------------------------------------------------------------------------------------------------------
 // Reader
 
-Dataset::Dataset(const fs::path& path) : path_(path), file_(std::make_unique<H5File>(path, H5File::Mode::Read)) {
+// libhdf5 1.10.8 crashes on some corrupted files (a use-after-free in H5Aexists: fuzz/corpus/hdf5/libhdf5-use-after-free-H5Aexists.h5).
+const fs::path& Dataset::probed(const fs::path& path) {
+  if (fs::is_regular_file(path)) {
+    const auto died = crash_in_child([&] { (void)Dataset(path, Unprobed{}); }, 120.0);
+    if (died) throw IoError(path.string() + ": corrupted HDF5 file: the HDF5 library " + *died + " reading its metadata");
+  }
+  return path;
+}
+
+Dataset::Dataset(const fs::path& path) : Dataset(probed(path), Unprobed{}) {}
+
+Dataset::Dataset(const fs::path& path, Unprobed) : path_(path), file_(std::make_unique<H5File>(path, H5File::Mode::Read)) {
   const H5File& f = *file_;
   const std::string where = path.string();
   if (!f.has_attr("/", "format") || f.attr_string("/", "format") != kFormat)

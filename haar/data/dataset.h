@@ -104,6 +104,8 @@ class Dataset {
  public:
   using SynthSource = std::function<Strands(const GeneratorInfo&, const DatasetRecord&)>;
 
+  // Reads the metadata first in a child process (core/child_probe.h): a file that crashes libhdf5 is an
+  // IoError naming it, not a crash of the tool.
   explicit Dataset(const std::filesystem::path& path);
   ~Dataset();
 
@@ -125,6 +127,10 @@ class Dataset {
   const Augmenter& augmenter(std::int32_t generator) const;
 
   std::filesystem::path path_;
+  struct Unprobed {};
+  Dataset(const std::filesystem::path& path, Unprobed);
+  // `path`, once its metadata was read in a child process that survived.
+  static const std::filesystem::path& probed(const std::filesystem::path& path);
   std::unique_ptr<H5File> file_;
   int points_ = 0;
   std::vector<DatasetRecord> records_;
