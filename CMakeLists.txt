@@ -78,6 +78,7 @@ if(HAAR_FUZZ)
   endif()
   set(HAAR_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_compile_options(-fsanitize=fuzzer-no-link ${HAAR_SANITIZERS})
+  add_compile_definitions(HAAR_FUZZING)  # core/child_probe.h: crashes stay in the fuzzer's sight
   add_link_options(${HAAR_SANITIZERS})
   set(HAAR_BUILD_TESTS OFF)
   set(HAAR_BUILD_BENCH OFF)

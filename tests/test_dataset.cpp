@@ -192,10 +192,10 @@ TEST_CASE("splits follow a stable hash of the key", "[dataset]") {
 }
 
 TEST_CASE("a dataset file that crashes libhdf5 is a one-line error, not a crash", "[dataset]") {
-  // fuzz/corpus/hdf5/: a use-after-free inside libhdf5 1.10.8 (H5Aexists) that segfaulted haar_data
+  // fuzz/findings/hdf5/: a use-after-free inside libhdf5 1.10.8 (H5Aexists) that segfaulted haar_data
   // stats; the metadata is read first in a child process (core/child_probe.h).
   const std::filesystem::path file =
-      std::filesystem::path(HAAR_TEST_DIR).parent_path() / "fuzz" / "corpus" / "hdf5" / "libhdf5-use-after-free-H5Aexists.h5";
+      std::filesystem::path(HAAR_TEST_DIR).parent_path() / "fuzz" / "findings" / "hdf5" / "libhdf5-use-after-free-H5Aexists.h5";
   REQUIRE(std::filesystem::exists(file));
   try {
     haar::Dataset ds(file);

@@ -12,9 +12,19 @@
 namespace haar {
 
 std::optional<std::string> crash_in_child(const std::function<void()>& probe, double timeout_s) {
+#ifdef HAAR_FUZZING
+  // A fuzzing build is for seeing crashes, not containing them (and a forked child of a sanitised,
+  // multi-threaded fuzzer can deadlock in its crash handlers): no child.
+  (void)probe;
+  (void)timeout_s;
+  return std::nullopt;
+#else
   const pid_t pid = ::fork();
   if (pid < 0) return std::nullopt;
   if (pid == 0) {
+    // A crash ends the child at once, without handlers of the parent's (a crash reporter's) that may wait
+    // on locks another thread held at the fork.
+    for (const int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) std::signal(sig, SIG_DFL);
     try {
       probe();
     } catch (...) {
@@ -38,6 +48,7 @@ std::optional<std::string> crash_in_child(const std::function<void()>& probe, do
     return "crashed with signal " + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) + ")";
   if (WIFEXITED(status) && WEXITSTATUS(status) != 0) return "ended with exit code " + std::to_string(WEXITSTATUS(status));
   return std::nullopt;
+#endif
 }
 
 }  // namespace haar

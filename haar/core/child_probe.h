@@ -1,6 +1,6 @@
 #pragma once
 // Work that may crash inside a C library, tried first in a forked child process. libhdf5 1.10.8 has
-// a use-after-free in H5Aexists that a corrupted file reaches (fuzz/corpus/hdf5/, docs/robustness.md):
+// a use-after-free in H5Aexists that a corrupted file reaches (fuzz/findings/hdf5/, docs/robustness.md):
 // run in a child, such a file costs the child and becomes an error message in the tool.
 #include <functional>
 #include <optional>
@@ -11,7 +11,8 @@ namespace haar {
 // Runs `probe` in a child process (fork; the child runs nothing else and ends with _exit). Returns nullopt
 // when the child finished, whatever `probe` threw (the caller repeats the work and reports its own
 // errors), else how it ended: "crashed with signal 11 (Segmentation fault)", or "did not finish within
-// 60 s" (the child is then killed). Where no child can be started, nullopt: the caller just goes on.
+// 60 s" (the child is then killed). Where no child can be started, nullopt: the caller just goes on; so in
+// a fuzzing build (HAAR_FUZZING), whose crashes are findings to see.
 std::optional<std::string> crash_in_child(const std::function<void()>& probe, double timeout_s);
 
 }  // namespace haar

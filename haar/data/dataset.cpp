@@ -301,7 +301,7 @@ void DatasetWriter::commit() {
 // ---------------------------------------------------------------------------------------------------------
 // Reader
 
-// libhdf5 1.10.8 crashes on some corrupted files (a use-after-free in H5Aexists: fuzz/corpus/hdf5/libhdf5-use-after-free-H5Aexists.h5).
+// libhdf5 1.10.8 crashes on some corrupted files (a use-after-free in H5Aexists: fuzz/findings/hdf5/).
 const fs::path& Dataset::probed(const fs::path& path) {
   if (fs::is_regular_file(path)) {
     const auto died = crash_in_child([&] { (void)Dataset(path, Unprobed{}); }, 120.0);
