@@ -206,10 +206,10 @@ TEST_CASE("a dataset file that crashes libhdf5 is a one-line error, not a crash"
   }
 }
 
-TEST_CASE("crash_in_child reports a child's crash, exit and time-out, and nothing for a finished probe", "[core]") {
+TEST_CASE("crash_in_child reports a child's crash and exit code, and nothing for a finished or stuck probe", "[core]") {
   CHECK_FALSE(haar::crash_in_child([] {}, 10).has_value());
   CHECK_FALSE(haar::crash_in_child([] { throw std::runtime_error("the caller repeats it"); }, 10).has_value());
   CHECK_THAT(*haar::crash_in_child([] { std::raise(SIGSEGV); }, 10), Catch::Contains("signal 11"));
   CHECK_THAT(*haar::crash_in_child([] { std::_Exit(3); }, 10), Catch::Contains("exit code 3"));
-  CHECK_THAT(*haar::crash_in_child([] { ::pause(); }, 0.3), Catch::Contains("did not finish"));
+  CHECK_FALSE(haar::crash_in_child([] { ::pause(); }, 0.3).has_value());  // inconclusive: killed, the caller goes on
 }

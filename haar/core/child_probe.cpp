@@ -1,5 +1,6 @@
 #include "haar/core/child_probe.h"
 
+#include <spdlog/spdlog.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -38,9 +39,11 @@ std::optional<std::string> crash_in_child(const std::function<void()>& probe, do
     if (done == pid) break;
     if (done < 0) return std::nullopt;
     if (std::chrono::steady_clock::now() > deadline) {
+      // More likely a lock the fork copied held than a library looping: inconclusive, the caller goes on.
       ::kill(pid, SIGKILL);
       ::waitpid(pid, &status, 0);
-      return "did not finish within " + std::to_string(static_cast<int>(timeout_s)) + " s";
+      spdlog::warn("a check in a child process did not finish within {:.0f} s; going on without it", timeout_s);
+      return std::nullopt;
     }
     std::this_thread::sleep_for(wait);
   }

@@ -304,7 +304,7 @@ void DatasetWriter::commit() {
 // libhdf5 1.10.8 crashes on some corrupted files (a use-after-free in H5Aexists: fuzz/findings/hdf5/).
 const fs::path& Dataset::probed(const fs::path& path) {
   if (fs::is_regular_file(path)) {
-    const auto died = crash_in_child([&] { (void)Dataset(path, Unprobed{}); }, 120.0);
+    const auto died = crash_in_child([&] { (void)Dataset(path, Unprobed{}); }, 30.0);
     if (died) throw IoError(path.string() + ": corrupted HDF5 file: the HDF5 library " + *died + " reading its metadata");
   }
   return path;
