@@ -12,6 +12,7 @@
 #include "haar/core/activity.h"
 #include "haar/core/error.h"
 #include "haar/core/logging.h"
+#include "haar/core/message.h"
 #include "haar/core/runtime.h"
 
 namespace haar {
@@ -25,16 +26,6 @@ CLI::Validator finite_number() {
       },
       "", "finite");
 }
-namespace {
-
-// LibTorch messages carry a multi-line backtrace; users need the first line.
-std::string first_line(const std::string& s) {
-  const auto nl = s.find('\n');
-  return nl == std::string::npos ? s : s.substr(0, nl);
-}
-
-}  // namespace
-
 void add_training_options(CLI::App& app, TrainingFlags& f, const std::string& config_help, const std::string& out_help,
                           const std::string& data_help) {
   app.add_option("--config", f.config, config_help)->required();

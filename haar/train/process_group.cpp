@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "haar/core/error.h"
+#include "haar/core/message.h"
 #include "haar/core/rng.h"
 
 namespace haar {
@@ -46,12 +47,6 @@ std::int64_t epoch_ms() {
 
 std::vector<std::uint8_t> bytes(const std::string& s) { return {s.begin(), s.end()}; }
 std::string text(const std::vector<std::uint8_t>& b) { return {b.begin(), b.end()}; }
-
-std::string first_line(const std::string& s) {
-  std::string line = s.substr(0, s.find('\n'));
-  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
-  return line;
-}
 
 std::string lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
