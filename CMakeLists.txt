@@ -106,33 +106,70 @@ foreach(src ${HAAR_ALL_SOURCES})
   endif()
 endforeach()
 
-add_library(haar STATIC ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
-target_include_directories(haar PUBLIC ${CMAKE_SOURCE_DIR} ${NANOFLANN_INCLUDE_DIR})
-target_compile_options(haar PRIVATE ${HAAR_WARNINGS})
-target_compile_definitions(haar PUBLIC HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
-                                        HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")
-target_include_directories(haar SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
-if(HAAR_WITH_CUDA)
-  # c10d's NCCL backend for --device cuda (process_group.cpp). Public: the tools reuse the library's PCH,
-  # which is valid only with the same definitions.
-  target_compile_definitions(haar PUBLIC HAAR_WITH_NCCL)
-endif()
-target_compile_options(haar PUBLIC ${HAAR_TORCH_CXX_FLAGS})
-# libstdc++ first among the tools' needed libraries: PyTorch's wheel exports copies of std::filesystem
-# (libtorch.so, libtorch_cpu.so, built with a toolset that links part of libstdc++ statically), and a
-# tool's remove_all bound to libtorch.so's crashes (seen on 2.11). Listed first, the system's copy wins.
-target_link_libraries(haar PUBLIC -Wl,--push-state,--no-as-needed stdc++ -Wl,--pop-state ${HAAR_TORCH_LIBRARIES} Eigen3::Eigen ${HAAR_YAML_TARGET} spdlog::spdlog
-                      HDF5::HDF5 CLI11::CLI11 nlohmann_json::nlohmann_json PNG::PNG Threads::Threads)
+# The library's objects, compiled once: position-independent and with hidden visibility, so the same
+# objects make the static library, the shared one (-DBUILD_SHARED_LIBS=ON, which exports only the public
+# API of haar/haar.h: HAAR_API in haar/core/export.h) and the tools. The tools are compiled the same way
+# (-fPIC, hidden), so they can reuse the library's PCH (haar_reuse_pch).
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+include(GNUInstallDirs)
+add_library(haar_objects OBJECT ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
+set_target_properties(haar_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(haar_objects PRIVATE ${HAAR_WARNINGS})
+set_property(SOURCE ${CMAKE_SOURCE_DIR}/haar/api/library_info.cpp APPEND PROPERTY COMPILE_DEFINITIONS HAAR_VERSION="${PROJECT_VERSION}")
+# What every user of the objects needs. The header-only dependencies stay out of the installed package
+# (no public header includes them); the compiled ones go with a static library.
+set(HAAR_LINK_DEPENDENCIES -Wl,--push-state,--no-as-needed stdc++ -Wl,--pop-state ${HAAR_TORCH_LIBRARIES} ${HAAR_YAML_TARGET}
+    spdlog::spdlog HDF5::HDF5 PNG::PNG Threads::Threads)
+set(HAAR_HEADER_DEPENDENCIES Eigen3::Eigen CLI11::CLI11 nlohmann_json::nlohmann_json)
+function(haar_usage target scope)
+  target_include_directories(${target} ${scope} $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<BUILD_INTERFACE:${NANOFLANN_INCLUDE_DIR}>
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_definitions(${target} ${scope} $<BUILD_INTERFACE:HAAR_SOURCE_DATA_DIR="${CMAKE_SOURCE_DIR}/data">
+                             $<BUILD_INTERFACE:HAAR_SOURCE_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs">)
+  target_include_directories(${target} SYSTEM ${scope} "$<BUILD_INTERFACE:${TORCH_INCLUDE_DIRS}>")
+  if(HAAR_WITH_CUDA)
+    # c10d's NCCL backend for --device cuda (process_group.cpp). Public: the tools reuse the library's PCH,
+    # which is valid only with the same definitions.
+    target_compile_definitions(${target} ${scope} HAAR_WITH_NCCL)
+  endif()
+  target_compile_options(${target} ${scope} "$<BUILD_INTERFACE:${HAAR_TORCH_CXX_FLAGS}>")
+  # libstdc++ first among the tools' needed libraries: PyTorch's wheel exports copies of std::filesystem
+  # (libtorch.so, libtorch_cpu.so, built with a toolset that links part of libstdc++ statically), and a
+  # tool's remove_all bound to libtorch.so's crashes (seen on 2.11). Listed first, the system's copy wins.
+  target_link_libraries(${target} ${scope} ${HAAR_LINK_DEPENDENCIES})
+  foreach(dep ${HAAR_HEADER_DEPENDENCIES})
+    target_link_libraries(${target} ${scope} $<BUILD_INTERFACE:${dep}>)
+  endforeach()
+endfunction()
+haar_usage(haar_objects PUBLIC)
 if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)
   # Per-source PCH: plain geometry/io files stay fast, torch files skip re-parsing torch.h (~10 s each).
-  target_precompile_headers(haar PRIVATE "$<$<COMPILE_LANGUAGE:CXX>:${CMAKE_SOURCE_DIR}/haar/core/torch_pch.h>")
+  target_precompile_headers(haar_objects PRIVATE "$<$<COMPILE_LANGUAGE:CXX>:${CMAKE_SOURCE_DIR}/haar/core/torch_pch.h>")
   set_source_files_properties(${HAAR_PLAIN_SOURCES} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+endif()
+
+# libhaar: static by default, shared with -DBUILD_SHARED_LIBS=ON. A shared libhaar exports the public API
+# only, so the tools, tests and benchmarks (which use the internal layers) link a static copy of the
+# same objects.
+add_library(haar $<TARGET_OBJECTS:haar_objects>)
+add_library(haar::haar ALIAS haar)
+set_target_properties(haar PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+if(BUILD_SHARED_LIBS)
+  haar_usage(haar PRIVATE)
+  target_include_directories(haar INTERFACE $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  add_library(haar_internal STATIC $<TARGET_OBJECTS:haar_objects>)
+  haar_usage(haar_internal PUBLIC)
+else()
+  haar_usage(haar PUBLIC)
+  add_library(haar_internal ALIAS haar)
 endif()
 
 # Executables share haar's PCH (same flags by construction: no per-target definitions or options).
 function(haar_reuse_pch target)
   if(HAAR_USE_PCH AND HAAR_TORCH_SOURCES)
-    target_precompile_headers(${target} REUSE_FROM haar)
+    target_precompile_headers(${target} REUSE_FROM haar_objects)
+    target_compile_options(${target} PRIVATE -fPIC)  # the PCH's code model (-fPIE would invalidate it)
   endif()
 endfunction()
 
@@ -144,7 +181,7 @@ endif()
 foreach(app_src ${HAAR_APP_SOURCES})
   get_filename_component(app ${app_src} NAME_WE)
   add_executable(${app} ${app_src})
-  target_link_libraries(${app} PRIVATE haar)
+  target_link_libraries(${app} PRIVATE haar_internal)
   target_compile_options(${app} PRIVATE ${HAAR_WARNINGS})
   haar_reuse_pch(${app})
 endforeach()
@@ -155,7 +192,7 @@ if(HAAR_BUILD_BENCH)
   foreach(b ${HAAR_BENCH_SOURCES})
     get_filename_component(name ${b} NAME_WE)
     add_executable(${name} ${b})
-    target_link_libraries(${name} PRIVATE haar)
+    target_link_libraries(${name} PRIVATE haar_internal)
     target_compile_options(${name} PRIVATE ${HAAR_WARNINGS})
     haar_reuse_pch(${name})
   endforeach()
@@ -179,8 +216,36 @@ if(HAAR_FUZZ)
     list(APPEND HAAR_FUZZ_TARGETS fuzz_${name})
   endforeach()
   foreach(t ${HAAR_FUZZ_TARGETS})
-    target_link_libraries(${t} PRIVATE haar)
+    target_link_libraries(${t} PRIVATE haar_internal)
     target_compile_options(${t} PRIVATE ${HAAR_WARNINGS})
     target_link_options(${t} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
+
+# Installation (docs/cpp_library.md): libhaar with its public headers and CMake package, the tools, and
+# the shipped data and configs under share/haar, where the installed tools find them (haar/core/paths.h).
+set(HAAR_PUBLIC_HEADERS haar/haar.h haar/api/generator.h haar/api/hairstyle.h haar/api/library_info.h haar/core/error.h
+    haar/core/export.h)
+foreach(header ${HAAR_PUBLIC_HEADERS})
+  get_filename_component(dir ${header} DIRECTORY)
+  install(FILES ${header} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/${dir})
+endforeach()
+install(TARGETS haar EXPORT haarTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(app_src ${HAAR_APP_SOURCES})
+  get_filename_component(app ${app_src} NAME_WE)
+  install(TARGETS ${app} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endforeach()
+install(DIRECTORY data/models/default DESTINATION share/haar/data/models)
+install(DIRECTORY data/head data/prompts DESTINATION share/haar/data)
+install(DIRECTORY configs/ DESTINATION share/haar/configs)
+install(EXPORT haarTargets NAMESPACE haar:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/haar)
+include(CMakePackageConfigHelpers)
+if(NOT BUILD_SHARED_LIBS)
+  set(BUILD_SHARED_LIBS OFF)  # spelled out in haarConfig.cmake
+endif()
+configure_package_config_file(cmake/haarConfig.cmake.in ${CMAKE_BINARY_DIR}/haarConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/haar)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/haarConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/haarConfig.cmake ${CMAKE_BINARY_DIR}/haarConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/haar)

@@ -1,6 +1,6 @@
 // haar_data: hairstyle data tools — convert between hair formats, inspect files, build the default head,
 // grow a sample hairstyle, preview the scalp parametrisation, and build datasets (synth, import, augment,
-// stats, sheet, vocab).
+// stats, sheet, vocab), and turn the published HAAR weights into a model directory (import-checkpoint).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -25,6 +25,7 @@
 #include "haar/data/latent_store.h"
 #include "haar/data/synth.h"
 #include "haar/data/synth_config.h"
+#include "haar/diffusion/import_checkpoint.h"
 #include "haar/eval/attributes.h"
 #include "haar/geometry/head.h"
 #include "haar/geometry/head_builder.h"
@@ -280,6 +281,22 @@ int main(int argc, char** argv) {
   import->add_option("--align", align_path, "File with a 4x4 row-major alignment matrix (overrides the config)");
   import->add_flag("--append", append, "Add to an existing dataset instead of replacing it");
 
+  std::string ckpt_unet, ckpt_prior, ckpt_embeddings, ckpt_text_encoder, ckpt_vocab;
+  bool ckpt_no_ema = false;
+  int ckpt_heads = 0;
+  double ckpt_cfg = 1.5;
+  auto* import_ckpt = app.add_subcommand("import-checkpoint", "Turn the published HAAR U-Net (haar_diffusion.pth) and Neural Haircut strand prior "
+                                                              "(strand_ckpt.pth) into a model directory (docs/published_weights.md)");
+  import_ckpt->add_option("--unet", ckpt_unet, "HAAR's diffusion checkpoint (train.py's .pth: model_ema, model, config, …)")->required()->check(CLI::ExistingFile);
+  import_ckpt->add_option("--strand-prior", ckpt_prior, "Neural Haircut's strand_ckpt.pth (encoder and decoder state dicts)")->required()->check(CLI::ExistingFile);
+  import_ckpt->add_option("-o,--output", out, "New model directory")->required();
+  import_ckpt->add_flag("--no-ema", ckpt_no_ema, "Import the `model` state dict instead of `model_ema`");
+  import_ckpt->add_option("--num-heads", ckpt_heads, "Attention heads, where the checkpoint has no config.model.num_heads (published: 8)")->check(CLI::Range(1, 1024));
+  import_ckpt->add_option("--embeddings", ckpt_embeddings, "Text side: precomputed caption embeddings (.safetensors, docs/dataset.md)");
+  import_ckpt->add_option("--text-encoder", ckpt_text_encoder, "Text side: a TorchScript text encoder (with --vocab)");
+  import_ckpt->add_option("--vocab", ckpt_vocab, "WordPiece vocab.txt of the TorchScript encoder");
+  import_ckpt->add_option("--cfg-scale", ckpt_cfg, "Guidance scale stored as the model's default")->capture_default_str()->check(CLI::Range(-100.0, 100.0));
+
   auto* augment = app.add_subcommand("augment", "Add K augmented variants of every hairstyle (stretch, rotation, curl, cut)");
   augment->add_option("input", in, "Input dataset (.h5)")->required();
   augment->add_option("-o,--output", out, "Output dataset: the input's records plus their variants")->required();
@@ -525,6 +542,15 @@ int main(int argc, char** argv) {
                                 caps.push_back(sheet_caption(idx[k], d.record(idx[k])));
                               });
       write_sheet(out, cells, caps);
+    } else if (*import_ckpt) {
+      CheckpointImportOptions o;
+      o.use_ema = !ckpt_no_ema;
+      if (ckpt_heads > 0) o.num_heads = ckpt_heads;
+      o.embeddings = ckpt_embeddings;
+      o.text_encoder = ckpt_text_encoder;
+      o.vocab = ckpt_vocab;
+      o.cfg_scale = ckpt_cfg;
+      import_checkpoint_files(ckpt_unet, ckpt_prior, o, out);
     } else if (*vocab) {
       const Dataset d(in);
       std::vector<std::string> texts;

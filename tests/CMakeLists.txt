@@ -4,7 +4,7 @@ include(Catch)
 file(GLOB HAAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 haar_exclude(HAAR_TEST_SOURCES)
 add_executable(haar_tests ${HAAR_TEST_SOURCES})
-target_link_libraries(haar_tests PRIVATE haar Catch2::Catch2WithMain)
+target_link_libraries(haar_tests PRIVATE haar_internal Catch2::Catch2WithMain)
 target_compile_options(haar_tests PRIVATE ${HAAR_WARNINGS})
 # Paths go through a generated header, not -D flags, so the test binary can reuse haar's PCH.
 configure_file(test_paths.h.in ${CMAKE_CURRENT_BINARY_DIR}/test_paths.h @ONLY)
@@ -38,7 +38,7 @@ endforeach()
 # Data-parallel training (issue 36): 2 Gloo ranks against one process, resume 2 → 1, a rank killed or
 # stopped, haar_launch and (where installed) torchrun. compare_weights is its tolerance check.
 add_executable(compare_weights ${CMAKE_CURRENT_SOURCE_DIR}/compare_weights.cpp)
-target_link_libraries(compare_weights PRIVATE haar)
+target_link_libraries(compare_weights PRIVATE haar_internal)
 target_compile_options(compare_weights PRIVATE ${HAAR_WARNINGS})
 haar_reuse_pch(compare_weights)
 foreach(tool train_vae train_diffusion)
@@ -46,3 +46,7 @@ foreach(tool train_vae train_diffusion)
            ${CMAKE_BINARY_DIR}/test_scratch/data_parallel_${tool} ${tool} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(${tool}_data_parallel PROPERTIES TIMEOUT 600)
 endforeach()
+# The published HAAR weights' path (issue 38): import-checkpoint of the reference layout, then haar_sample.
+add_test(NAME import_checkpoint_sample COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_import_checkpoint.sh ${CMAKE_BINARY_DIR}
+         ${CMAKE_BINARY_DIR}/test_scratch/import_checkpoint WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(import_checkpoint_sample PROPERTIES TIMEOUT 300)

@@ -1,7 +1,7 @@
 # The layering rule of docs/architecture.md: each folder of haar/ includes only itself and the folders
 # before it in HAAR_LAYERS. Run as `cmake -DSOURCE_DIR=<repo> -P tests/check_layers.cmake`; it lists every
 # upward include and fails if there is one, or if a folder is missing from the order.
-set(HAAR_LAYERS core geometry io render models data text diffusion eval train)
+set(HAAR_LAYERS core geometry io render models data text diffusion eval train api)
 
 file(GLOB folders LIST_DIRECTORIES true RELATIVE ${SOURCE_DIR}/haar ${SOURCE_DIR}/haar/*)
 set(violations "")

@@ -83,7 +83,7 @@ void write_path_atomic(const fs::path& target, const std::function<void(const fs
     fill(tmp);
   } catch (...) {
     std::error_code ec;
-    fs::remove(tmp, ec);
+    fs::remove_all(tmp, ec);  // a directory being assembled, too
     throw;
   }
   rename_onto(tmp, target);

@@ -31,7 +31,8 @@ void write_file_atomic(const std::filesystem::path& target, const std::function<
                        bool binary = true);
 
 // For writers that need a path rather than a stream (HDF5): `fill` writes to the given temporary path,
-// which is renamed onto `target` when it returns normally and deleted when it throws.
+// which is renamed onto `target` when it returns normally and deleted when it throws. The temporary may be
+// a directory `fill` creates and fills (renamed onto a `target` that does not exist or is empty).
 void write_path_atomic(const std::filesystem::path& target,
                        const std::function<void(const std::filesystem::path& tmp)>& fill);
 

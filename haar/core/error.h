@@ -5,10 +5,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "haar/core/export.h"
+
 namespace haar {
 
-struct Error : std::runtime_error {
+// The base of every haar exception, and what the public API (haar/haar.h) throws. Exported with an
+// out-of-line destructor so its type information lives once, in the library: a program catches
+// haar::Error thrown from inside a shared libhaar.
+struct HAAR_API Error : std::runtime_error {
   using std::runtime_error::runtime_error;
+  ~Error() override;
 };
 
 // Invalid configuration or command-line value. Apps exit with code 2.

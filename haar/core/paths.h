@@ -1,6 +1,7 @@
 #pragma once
-// Where haar finds what it ships: data (default head, default model) in $HAAR_DATA_DIR when set, else the
-// source tree's data/; the default configs in $HAAR_CONFIG_DIR when set, else the source tree's configs/.
+// Where haar finds what it ships: data (default head, default model) and the default configs. In order:
+// $HAAR_DATA_DIR / $HAAR_CONFIG_DIR when set; an installed tree's share/haar/{data,configs} beside the
+// running program's bin/ (`cmake --install`); else the source tree's data/ and configs/.
 #include <filesystem>
 
 namespace haar {

@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 namespace haar {
 namespace {
 
-const std::vector<std::string> kTextSources = {"transformer", "precomputed", "torchscript"};
+const std::vector<std::string> kTextSources = {"transformer", "precomputed", "torchscript", "none"};
 const std::vector<std::string> kWeightings = {"soft_min_snr", "min_snr", "snr", "uniform"};
 
 std::string text_source_name(TextSource s) { return kTextSources[static_cast<std::size_t>(s)]; }
@@ -82,6 +82,7 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     l.finish();
   }
   m.prior = read_prior_mean_options(c.section("prior"));
+  if (c.has("codec")) m.codec = read_strand_vae_options(c.section("codec"));
   if (m.unet.in_channels != m.unet.out_channels) c.fail("unet", "in_channels and out_channels must both be the VAE's latent size");
   const int levels = static_cast<int>(m.unet.channel_mult.size());
   if (m.guide_resolution % (1 << (levels - 1)))
@@ -132,6 +133,17 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   l["normalise"] = m.normalization == LatentNormalization::Whiten ? "whiten" : "scale";
   l["scale"] = m.latent_scale;
   l["whiten_floor"] = m.whiten_floor;
+  if (m.codec) {
+    YAML::Node v = root["codec"];
+    v["encoder"] = m.codec->encoder;
+    v["decoder"] = m.codec->decoder;
+    v["latent"] = m.codec->latent;
+    v["points"] = m.codec->points;
+    v["encoder_width"] = m.codec->encoder_width;
+    v["decoder_width"] = m.codec->decoder_width;
+    v["decoder_layers"] = m.codec->decoder_layers;
+    v["input_scale"] = m.codec->input_scale;
+  }
   YAML::Emitter out;
   out << root;
   return out.c_str();
@@ -214,7 +226,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
     config_.normalizer = LatentNormalizer::scale(config_.unet.in_channels, config_.latent_scale);
   }
   std::int64_t vocab_size = 0;
-  if (config_.text != TextSource::Precomputed) {
+  if (config_.text == TextSource::Transformer || config_.text == TextSource::TorchScript) {
     tokenizer_ = std::make_unique<WordPieceTokenizer>(dir / "vocab.txt");
     vocab_size = tokenizer_->size();
   }
@@ -230,6 +242,10 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   vae_ = load_strand_vae(dir / "vae.safetensors");
   vae_->to(device);
   vae_->eval();
+  if (config_.codec)
+    if (const std::string d = strand_vae_options_difference(*config_.codec, vae_->options()); !d.empty())
+      throw IoError((dir / "vae.safetensors").string() + ": " + d + " in the file but model.yaml's model.codec records otherwise; " +
+                    "this VAE does not belong to the model (restore its own vae.safetensors or re-export the model)");
   if (vae_->options().latent != config_.unet.in_channels)
     throw IoError(dir.string() + ": the VAE's latent size " + std::to_string(vae_->options().latent) +
                   " differs from the U-Net's " + std::to_string(config_.unet.in_channels) + " channels");
@@ -261,12 +277,15 @@ TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
       const TokenBatch b = tokenizer_->batch(prompts, config_.max_tokens);
       return torchscript_->encode(b.ids.to(device_), b.mask.to(device_));
     }
+    case TextSource::None:
+      throw ConfigError(dir_.string() + ": this model has no text encoder (model.text.encoder: none); sample it from a condition file "
+                        "(haar_sample --condition FILE, docs/published_weights.md)");
   }
   throw ShapeError("unknown text source");
 }
 
 void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema, const fs::path& vae_file,
-                          const fs::path& vocab_file, double cfg_scale) {
+                          const fs::path& vocab_file, double cfg_scale, const std::string& origin) {
   fs::create_directories(dir);
   write_safetensors(dir / "diffusion.safetensors", named_state(ema), {{"haar.kind", "diffusion"}});
   if (c.normalization == LatentNormalization::Whiten) c.normalizer.save(dir / "latents.safetensors");
@@ -277,12 +296,13 @@ void save_diffusion_model(const fs::path& dir, const DiffusionModelConfig& c, Ha
   };
   // The directory is self-contained: the stored config names its own copies.
   DiffusionModelConfig stored = c;
+  stored.codec = load_strand_vae(vae_file)->options();
   copy_in(vae_file, "vae.safetensors");
-  if (c.text != TextSource::Precomputed) copy_in(vocab_file, stored.vocab = "vocab.txt");
+  if (c.text == TextSource::Transformer || c.text == TextSource::TorchScript) copy_in(vocab_file, stored.vocab = "vocab.txt");
   if (c.text == TextSource::Precomputed) copy_in(c.embeddings, stored.embeddings = "embeddings.safetensors");
   if (c.text == TextSource::TorchScript) copy_in(c.torchscript, stored.torchscript = "text_encoder.pt");
   write_file_atomic(dir / "model.yaml", [&](std::ostream& out) {
-    out << "# haar diffusion model (written by train_diffusion). Keys: docs/config.md#diffusion\nmodel:\n";
+    out << "# haar diffusion model (" << origin << "). Keys: docs/config.md#diffusion\nmodel:\n";
     std::istringstream body(diffusion_model_yaml(stored));
     for (std::string line; std::getline(body, line);) out << "  " << line << '\n';
     out << "sampling:\n  cfg_scale: " << YAML::Node(cfg_scale).as<std::string>() << '\n';

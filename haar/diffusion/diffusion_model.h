@@ -10,6 +10,7 @@
 //   vocab.txt               WordPiece vocabulary (transformer and torchscript text sources)
 //   text_encoder.pt         TorchScript text encoder (torchscript source only)
 //   embeddings.safetensors  caption embeddings (precomputed source only)
+// With the text source `none` (an imported model, import_checkpoint.h) it samples condition files only.
 #include <torch/torch.h>
 
 #include <filesystem>
@@ -33,7 +34,7 @@ class WordPieceTokenizer;
 class PrecomputedEmbeddings;
 class TorchScriptTextEncoder;
 
-enum class TextSource { Transformer, Precomputed, TorchScript };
+enum class TextSource { Transformer, Precomputed, TorchScript, None };
 
 struct DiffusionModelConfig {
   UNetOptions unet;
@@ -50,6 +51,10 @@ struct DiffusionModelConfig {
   double whiten_floor = 1e-4;  // whiten mode: eigenvalue floor, relative to the largest
   PriorMeanOptions prior;      // the text-conditioned data mean (prior_mean.h); rank 0 = none
   LatentNormalizer normalizer;  // the raw ↔ normalised map (measured at training, stored in latents.safetensors)
+  // The strand codec the latents belong to (`codec:`, written with the model): checked against
+  // vae.safetensors on load, so a VAE of other settings (an input_scale that does not match its weights)
+  // is an error, not a silently wrong decoding. Unset in directories written before the key existed.
+  std::optional<StrandVAEOptions> codec;
 };
 
 // Reads (and finishes) a `model:` section (unet, text, denoiser, latents).
@@ -147,8 +152,10 @@ TextCondition encode_with_transformer(HaarDiffusionImpl& net, const WordPieceTok
                                       torch::Device device);
 
 // Writes a model directory atomically enough for readers: each file is replaced atomically; model.yaml
-// last, so a directory with model.yaml is complete. cfg_scale is stored as the model's guidance scale.
+// last, so a directory with model.yaml is complete. cfg_scale is stored as the model's guidance scale,
+// the VAE's settings as `codec:`; `origin` is model.yaml's first comment.
 void save_diffusion_model(const std::filesystem::path& dir, const DiffusionModelConfig& c, HaarDiffusionImpl& ema,
-                          const std::filesystem::path& vae_file, const std::filesystem::path& vocab_file, double cfg_scale);
+                          const std::filesystem::path& vae_file, const std::filesystem::path& vocab_file, double cfg_scale,
+                          const std::string& origin = "written by train_diffusion");
 
 }  // namespace haar

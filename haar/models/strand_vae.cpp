@@ -83,21 +83,42 @@ double StrandVAEImpl::fit_pca(const torch::Tensor& strands) {
   return basis.total_variance > 0 ? basis.variance.sum().item<double>() / basis.total_variance : 1.0;
 }
 
-void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint) {
+void load_strand_prior(StrandVAE& model, const Checkpoint& ckpt, const std::string& source) {
   const StrandVAEOptions& o = model->options();
   if (o.encoder != "resnet50" || o.decoder != "siren")
     throw ConfigError("load_strand_prior: the published prior needs model.encoder: resnet50 and model.decoder: siren");
-  const Checkpoint ckpt = read_torch_checkpoint(checkpoint);
+  if (o.input_scale != 1.0)
+    throw ConfigError(source + ": the published strand prior works in metres; set model.input_scale: 1 (got " + std::to_string(o.input_scale) + ")");
   for (const char* part : {"encoder", "decoder"}) {
     const auto tensors = ckpt.sub(part);
-    if (tensors.empty()) throw IoError(checkpoint.string() + ": no '" + std::string(part) + "' state dict; is this strand_ckpt.pth?");
-    load_state_dict(*model->named_children()[part], tensors, checkpoint.string() + " [" + part + "]");
+    if (tensors.empty()) throw IoError(source + ": no '" + std::string(part) + "' state dict; is this strand_ckpt.pth?");
+    load_state_dict(*model->named_children()[part], tensors, source + " [" + part + "]");
   }
+}
+
+void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint) {
+  load_strand_prior(model, read_torch_checkpoint(checkpoint), checkpoint.string());
 }
 
 }  // namespace haar
 
 namespace haar {
+
+std::string strand_vae_options_difference(const StrandVAEOptions& recorded, const StrandVAEOptions& actual) {
+  const auto differ = [](const std::string& key, const std::string& have, const std::string& want) {
+    return have == want ? std::string() : key + " is " + have + ", not " + want;
+  };
+  for (const std::string& d :
+       {differ("encoder", actual.encoder, recorded.encoder), differ("decoder", actual.decoder, recorded.decoder),
+        differ("latent", std::to_string(actual.latent), std::to_string(recorded.latent)),
+        differ("points", std::to_string(actual.points), std::to_string(recorded.points)),
+        differ("encoder_width", std::to_string(actual.encoder_width), std::to_string(recorded.encoder_width)),
+        differ("decoder_width", std::to_string(actual.decoder_width), std::to_string(recorded.decoder_width)),
+        differ("decoder_layers", std::to_string(actual.decoder_layers), std::to_string(recorded.decoder_layers)),
+        differ("input_scale", std::to_string(actual.input_scale), std::to_string(recorded.input_scale))})
+    if (!d.empty()) return d;
+  return "";
+}
 
 void save_strand_vae(const std::filesystem::path& path, StrandVAE& model) {
   const TensorMap tensors = named_state(*model);

@@ -14,6 +14,7 @@
 namespace haar {
 
 class ConfigReader;
+struct Checkpoint;
 
 struct StrandVAEOptions {
   std::string encoder = "conv";  // resnet50 | conv | pca (pca only with decoder pca)
@@ -71,6 +72,10 @@ class StrandVAEImpl : public torch::nn::Module {
 };
 TORCH_MODULE(StrandVAE);
 
+// The first setting in which `recorded` and `actual` differ, as "input_scale is 10, not 1" (the actual
+// value first), or "" when they agree.
+std::string strand_vae_options_difference(const StrandVAEOptions& recorded, const StrandVAEOptions& actual);
+
 // A trained VAE as one safetensors file: its weights plus its options in the metadata, so a model file
 // is self-describing (haar_data encode and haar_sample rebuild it without the training config).
 void save_strand_vae(const std::filesystem::path& path, StrandVAE& model);
@@ -78,6 +83,10 @@ StrandVAE load_strand_vae(const std::filesystem::path& path);
 
 // Fills a model whose encoder is resnet50 and decoder siren from Neural Haircut's strand_ckpt.pth
 // (`encoder` and `decoder` state dicts, names and shapes checked). Throws IoError/ShapeError naming the file.
+// The prior works in metres: a model with input_scale ≠ 1 is refused (ConfigError), since it would load
+// and then decode every strand scaled wrongly.
 void load_strand_prior(StrandVAE& model, const std::filesystem::path& checkpoint);
+// The same from a checkpoint already read; `source` names it in errors.
+void load_strand_prior(StrandVAE& model, const Checkpoint& checkpoint, const std::string& source);
 
 }  // namespace haar

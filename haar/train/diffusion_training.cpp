@@ -212,6 +212,9 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   DiffusionTrainingConfig c;
   c.data = read_data_config(root.section("data", true));
   c.model = read_diffusion_model_config(root.section("model", true));
+  if (c.model.text == TextSource::None)
+    throw ConfigError("model.text.encoder: none is for imported models sampled from condition files; train with transformer, "
+                      "precomputed or torchscript");
   c.train = read_train_config(root.section("train"));
   c.preview = read_preview_config(root.section("preview"));
   c.head = read_head_config(root.section("head"));

@@ -1,0 +1,7 @@
+#include "haar/core/error.h"
+
+namespace haar {
+
+Error::~Error() = default;
+
+}  // namespace haar
