@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "haar/core/error.h"
+#include "haar/core/safetensors.h"
 #include "haar/diffusion/diffusion_model.h"
 #include "haar/diffusion/import_checkpoint.h"
 #include "haar/io/checkpoint_torch.h"
@@ -176,4 +177,24 @@ TEST_CASE("import-checkpoint: unreadable files and an occupied output are refuse
   both.text_encoder = "t.pt";
   CHECK_THROWS_WITH(haar::import_checkpoints(published_unet(), "u.pth", published_prior(), "p.pth", both, out / "n"), Catch::Contains("not both"));
   CHECK_FALSE(fs::exists(out / "n"));
+}
+
+TEST_CASE("import-checkpoint: precomputed caption embeddings become the model's text side", "[import]") {
+  const fs::path dir = test_dir("import_checkpoint_embeddings");
+  torch::manual_seed(3);
+  haar::write_safetensors(dir / "captions.safetensors", {{"embeddings", torch::randn({2, 1, 24})}},
+                          {{"captions", "[\"long wavy hair\", \"short straight hair\"]"}});
+  haar::CheckpointImportOptions o;
+  o.embeddings = dir / "captions.safetensors";
+  haar::import_checkpoints(published_unet(), "u.pth", published_prior(), "prior.pth", o, dir / "m");
+  haar::DiffusionModel m(dir / "m", torch::kCPU);
+  const haar::TextCondition c = m.encode({"short straight hair"});
+  CHECK(c.context.size(2) == 24);
+  CHECK_THROWS_WITH(m.encode({"a caption not in the table"}), Catch::Contains("a caption not in the table"));
+  // Embeddings of another width than the U-Net's context are refused before anything is written.
+  haar::write_safetensors(dir / "wide.safetensors", {{"embeddings", torch::randn({1, 1, 32})}}, {{"captions", "[\"x\"]"}});
+  o.embeddings = dir / "wide.safetensors";
+  CHECK_THROWS_WITH(haar::import_checkpoints(published_unet(), "u.pth", published_prior(), "prior.pth", o, dir / "n"),
+                    Catch::Contains("32-d embeddings"));
+  CHECK_FALSE(fs::exists(dir / "n"));
 }
