@@ -445,7 +445,14 @@ int main(int argc, char** argv) {
       DatasetWriter w = append && std::filesystem::exists(out) ? DatasetWriter::append(out) : DatasetWriter(out, ic.points);
       const ImportReport report = import_folder(in, ic, w);
       for (const auto& [file, why] : report.skipped) spdlog::warn("skipped {}: {}", file.filename().string(), why);
-      if (report.imported.empty()) throw IoError(in + ": no hairstyle could be imported (" + std::to_string(report.skipped.size()) + " skipped)");
+      if (report.imported.empty()) {
+        if (report.skipped.empty()) throw IoError(in + ": no hair files in it; haar_data import --help lists the formats");
+        // The first file's reason in the error itself, so one line names what is wrong.
+        const auto& [file, why] = report.skipped.front();
+        const std::string reason = why.find(file.string()) != std::string::npos ? why : file.string() + ": " + why;
+        const std::size_t more = report.skipped.size() - 1;
+        throw IoError(in + ": no hairstyle could be imported; " + reason + (more ? " (and " + std::to_string(more) + " more skipped)" : ""));
+      }
       w.commit();
       spdlog::info("imported {} hairstyles, skipped {}; {} records in {}", report.imported.size(), report.skipped.size(), w.size(), out);
     } else if (*augment) {

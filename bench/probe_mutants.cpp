@@ -1,7 +1,8 @@
 // probe_mutants: the outside tester's probe of issue 39, kept. Mutates a valid hairstyle file in each format
-// (bit flips, exponent flips, truncations, huge counts, garbage), runs `haar_data info` and `haar_data
-// convert` on every mutant under a memory limit and a time limit, and counts what a hostile file must never
-// cause: out-of-memory, hangs, crashes, and failures that are not one line naming the file.
+// (bit flips, exponent flips, truncations, huge counts, garbage), runs the tools that read hair files on
+// every mutant (`haar_data info`, `convert`, `import`, `haar_render`, `haar_edit`) under a memory limit and
+// a time limit, and counts what a hostile file must never cause: out-of-memory, hangs, crashes, failures
+// that are not one line naming the file, and output left by a failed run.
 // `probe_mutants --help` for options; the figures go to docs/robustness.md.
 #include <fcntl.h>
 #include <sys/resource.h>
@@ -224,32 +225,53 @@ int probe_model(const std::string& tool, const fs::path& model, const fs::path& 
 
 }  // namespace
 
+// One tool's run on mutant `m`, and the output it must not leave behind when it fails.
+struct Run {
+  std::vector<std::string> argv;
+  fs::path output;
+};
+Run tool_run(const std::string& name, const fs::path& bin, const fs::path& m, const fs::path& dir, const std::string& model) {
+  const std::string data = (bin / "haar_data").string();
+  if (name == "info") return {{data, "--threads", "1", "info", m.string()}, {}};
+  if (name == "convert") return {{data, "--threads", "1", "convert", m.string(), (dir / "converted.obj").string()}, dir / "converted.obj"};
+  if (name == "import")
+    return {{data, "--threads", "1", "import", m.parent_path().string(), "-o", (dir / "imported.h5").string()}, dir / "imported.h5"};
+  if (name == "render")
+    return {{(bin / "haar_render").string(), "--threads", "1", m.string(), "--size", "96", "-o", (dir / "render.png").string()},
+            dir / "render.png"};
+  // The cheapest edit that still encodes the hair file: one inversion step, no fine-tuning, guide strands.
+  return {{(bin / "haar_edit").string(), "--threads", "1", "--input", m.string(), "-p", "short hair", "--model", model, "--inversion-steps", "1",
+           "--no-finetune", "--steps", "2", "--alphas", "0,1", "--strands", "0", "--formats", "data", "-o", (dir / "edit").string()},
+          dir / "edit"};
+}
+
 int main(int argc, char** argv) {
-  CLI::App app{"probe_mutants: mutated hair files through haar_data info and convert, under memory and time limits"};
-  std::string haar_data = "build/haar_data", out = "out/probe_mutants";
+  CLI::App app{"probe_mutants: mutated hair files through the tools that read them, under memory and time limits"};
+  std::string bin = "build", out = "out/probe_mutants";
   int per_format = 500;
   double gib = 8, seconds = 20;
   std::uint64_t seed = 0;
-  std::vector<std::string> formats{"data", "hair", "ply", "obj", "bin"};
-  bool convert = true;
-  app.add_option("--haar-data", haar_data, "The haar_data binary")->capture_default_str();
+  std::vector<std::string> formats{"data", "hair", "ply", "obj", "bin"}, tools{"info", "convert"};
+  app.add_option("--bin", bin, "Folder of the haar tools (haar_data, haar_render, haar_edit)")->capture_default_str();
   app.add_option("-n,--mutants", per_format, "Mutants per format")->capture_default_str()->check(CLI::Range(1, 1000000));
   app.add_option("--formats", formats, "Formats (extensions)")->capture_default_str();
+  app.add_option("--tools", tools, "Runs per mutant: info, convert, import (haar_data), render (haar_render), edit (haar_edit)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"info", "convert", "import", "render", "edit"}));
   app.add_option("--memory-gib", gib, "Address-space limit of each run, GiB")->capture_default_str()->check(CLI::Range(0.5, 1024.0));
   app.add_option("--timeout", seconds, "Wall-clock limit of each run, seconds")->capture_default_str()->check(CLI::Range(1.0, 3600.0));
   app.add_option("--seed", seed, "Mutation seed")->capture_default_str();
-  app.add_option("--convert", convert, "Also run `haar_data convert` on every mutant (no partial output)")->capture_default_str();
   app.add_option("-o,--out", out, "Work folder: seeds, failing mutants kept for reproduction")->capture_default_str();
   std::string haar_sample, model = "data/models/default";
   app.add_option("--haar-sample", haar_sample,
                  "Instead of hair files: set each numeric key of --model's model.yaml to large values and run this haar_sample");
-  app.add_option("--model", model, "Model directory for --haar-sample")->capture_default_str();
+  app.add_option("--model", model, "Model directory for --haar-sample and the edit runs")->capture_default_str();
   return run_app(app, argc, argv, [&] {
     const fs::path dir = fs::absolute(out), keep = dir / "failures";
     fs::remove_all(dir);
     fs::create_directories(keep);
     if (!haar_sample.empty()) return probe_model(fs::absolute(haar_sample).string(), model, dir, gib, std::max(seconds, 120.0));
-    const std::string tool = fs::absolute(haar_data).string();
+    const std::string tool = (fs::absolute(bin) / "haar_data").string();
     // The seed: one procedural hairstyle of 300 strands, written in every format.
     const fs::path base = dir / "seed.data";
     if (std::system((tool + " --log-level error sample --strands 300 --seed 5 -o " + base.string()).c_str()) != 0)
@@ -262,20 +284,37 @@ int main(int argc, char** argv) {
       if (ext != "data" && std::system((tool + " --log-level error convert " + base.string() + " " + seed_file.string()).c_str()) != 0)
         throw IoError(seed_file.string() + ": haar_data convert failed");
       const std::string original = io::load_file(seed_file);
+      // Each tool once on the valid file, unlimited: it must accept it, and the caches a first run builds
+      // (scalp maps, the head's SDF) are then not timed against the mutants.
+      {
+        const fs::path folder = dir / "import_in", m = folder / ("mutant." + ext);
+        fs::remove_all(folder);
+        fs::create_directories(folder);
+        write_bytes(m, original);
+        for (const auto& t : tools) {
+          const Run r = tool_run(t, fs::absolute(bin), m, dir, fs::absolute(model).string());
+          fs::remove_all(r.output);
+          const RunResult res = run_limited(r.argv, dir / "stderr.txt", gib, 3600);
+          if (res.timed_out || !WIFEXITED(res.status) || WEXITSTATUS(res.status) != 0)
+            throw IoError(seed_file.string() + ": " + t + " fails on the unmutated file: " + res.err.substr(0, 300));
+        }
+      }
       Rng rng = make_rng(seed, "probe/" + ext);
       std::map<Outcome::Kind, int> counts;
       const auto started = std::chrono::steady_clock::now();
       for (int i = 0; i < per_format; ++i) {
         std::string bytes = original;
         const std::string what = mutate(bytes, i % 5, rng);
-        const fs::path m = dir / ("mutant." + ext), converted = dir / "converted.obj", err = dir / "stderr.txt";
+        // Import reads a folder: the mutant is its only file. The output each run must not leave on failure.
+        const fs::path folder = dir / "import_in", m = folder / ("mutant." + ext), err = dir / "stderr.txt";
+        fs::remove_all(folder);
+        fs::create_directories(folder);
         write_bytes(m, bytes);
-        fs::remove(converted);
         Outcome worst{Outcome::Accepted, ""};
-        std::vector<std::vector<std::string>> runs{{tool, "--threads", "1", "info", m.string()}};
-        if (convert) runs.push_back({tool, "--threads", "1", "convert", m.string(), converted.string()});
-        for (std::size_t k = 0; k < runs.size(); ++k) {
-          const Outcome o = classify(run_limited(runs[k], err, gib, seconds), m, k == 1 ? converted : fs::path());
+        for (const auto& t : tools) {
+          const Run r = tool_run(t, fs::absolute(bin), m, dir, fs::absolute(model).string());
+          fs::remove_all(r.output);
+          const Outcome o = classify(run_limited(r.argv, err, gib, seconds), m, r.output);
           if (o.kind > worst.kind) worst = o;
         }
         ++counts[worst.kind];
