@@ -111,6 +111,9 @@ endforeach()
 # API of haar/haar.h: HAAR_API in haar/core/export.h) and the tools. The tools are compiled the same way
 # (-fPIC, hidden), so they can reuse the library's PCH (haar_reuse_pch).
 set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+# Installed tools and a shared libhaar keep the run path to the libraries they were linked with (PyTorch's
+# wheel lies outside the system's library folders).
+set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 include(GNUInstallDirs)
 add_library(haar_objects OBJECT ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})

@@ -291,7 +291,9 @@ int main(int argc, char** argv) {
   import_ckpt->add_option("--strand-prior", ckpt_prior, "Neural Haircut's strand_ckpt.pth (encoder and decoder state dicts)")->required()->check(CLI::ExistingFile);
   import_ckpt->add_option("-o,--output", out, "New model directory")->required();
   import_ckpt->add_flag("--no-ema", ckpt_no_ema, "Import the `model` state dict instead of `model_ema`");
-  import_ckpt->add_option("--num-heads", ckpt_heads, "Attention heads, where the checkpoint has no config.model.num_heads (published: 8)")->check(CLI::Range(1, 1024));
+  import_ckpt->add_option("--num-heads", ckpt_heads, "Attention heads; 0 = the checkpoint's config.model.num_heads (the published model has 8)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
   import_ckpt->add_option("--embeddings", ckpt_embeddings, "Text side: precomputed caption embeddings (.safetensors, docs/dataset.md)");
   import_ckpt->add_option("--text-encoder", ckpt_text_encoder, "Text side: a TorchScript text encoder (with --vocab)");
   import_ckpt->add_option("--vocab", ckpt_vocab, "WordPiece vocab.txt of the TorchScript encoder");

@@ -78,4 +78,7 @@ TEST_CASE("api: bad input is a haar::Error that names the fix, and writes nothin
   CHECK_THROWS_WITH(h[0].save(dir / "hair", {"fbx"}), Catch::Contains("fbx"));
   CHECK(fs::is_empty(dir));
   CHECK_THROWS_AS(haar::Hairstyle().save(dir / "empty"), haar::Error);
+  haar::Generator moved = std::move(g);
+  CHECK(moved.device() == "cpu");
+  CHECK_THROWS_WITH(g.sample("short hair", 1, quick(1)), Catch::Contains("moved from"));  // NOLINT(bugprone-use-after-move)
 }

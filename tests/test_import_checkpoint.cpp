@@ -142,6 +142,7 @@ TEST_CASE("import-checkpoint: bad checkpoints fail with one clear error and leav
   import_fails(edited([](haar::Checkpoint& c) { c.scalars["config.model.model_channels"] = "64"; }), defaults,
                "config.model.model_channels says 64", "disagrees");
   import_fails(edited([](haar::Checkpoint& c) { c.scalars.erase("config.model.num_heads"); }), defaults, "--num-heads", "no_heads");
+  import_fails(edited([](haar::Checkpoint& c) { c.scalars["config.model.num_heads"] = "0"; }), defaults, "num_heads is 0", "zero_heads");
   haar::CheckpointImportOptions bad_heads;
   bad_heads.num_heads = 5;
   import_fails(published_unet(), bad_heads, "5 heads do not divide 32", "bad_heads");
@@ -165,6 +166,10 @@ TEST_CASE("import-checkpoint: unreadable files and an occupied output are refuse
   CHECK_THROWS_WITH(haar::import_checkpoint_files(fixture("evil_global.pt"), fixture("published_strand_prior.pth"), {}, out / "m"),
                     Catch::Contains("evil_global.pt"));
   check_nothing_left(out);
+  // An existing empty directory is filled.
+  fs::create_directories(out / "empty");
+  haar::import_checkpoint_files(fixture("published_unet.pth"), fixture("published_strand_prior.pth"), {}, out / "empty");
+  CHECK(fs::exists(out / "empty" / "model.yaml"));
   // A directory already holding files is never overwritten.
   fs::create_directories(out / "m");
   haar::testing::write_text(out / "m" / "keep.txt", "mine");

@@ -1,6 +1,7 @@
 #include "haar/api/generator.h"
 
 #include <fmt/format.h>
+#include <cstdlib>
 #include <torch/torch.h>
 
 #include "haar/api/api_guard.h"
@@ -77,11 +78,19 @@ struct Generator::Impl {
   }
 };
 
-Generator::Generator(const GeneratorOptions& o) {
+Generator::Generator(const GeneratorOptions& o, const fs::path& installed_data) {
   api_guard([&] {
     set_threads(o.threads);
-    impl_ = std::make_unique<Impl>(o, o.data_dir.empty() ? data_dir() : o.data_dir);
+    fs::path data = o.data_dir;
+    const char* env = std::getenv("HAAR_DATA_DIR");
+    if (data.empty()) data = env && *env ? fs::path(env) : !installed_data.empty() && fs::is_directory(installed_data) ? installed_data : data_dir();
+    impl_ = std::make_unique<Impl>(o, data);
   });
+}
+
+Generator::Impl& Generator::impl() const {
+  if (!impl_) throw Error("this haar::Generator was moved from; use the one it was moved to");
+  return *impl_;
 }
 Generator::~Generator() = default;
 Generator::Generator(Generator&&) noexcept = default;
@@ -89,24 +98,29 @@ Generator& Generator::operator=(Generator&&) noexcept = default;
 
 std::vector<Hairstyle> Generator::sample(const std::string& prompt, int n, const SampleOptions& o) {
   return api_guard([&] {
-    return impl_->run(impl_->model.encode({prompt}), prompt, n, o);
+    return impl().run(impl().model.encode({prompt}), prompt, n, o);
   });
 }
 
 std::vector<Hairstyle> Generator::sample_condition(const fs::path& file, int n, const SampleOptions& o) {
   return api_guard([&] {
-    const TextCondition c = load_condition_file(file).to(impl_->device);
-    if (c.dim() != impl_->model.context_dim())
-      throw ConfigError(file.string() + ": " + std::to_string(c.dim()) + "-d condition, the model wants " + std::to_string(impl_->model.context_dim()));
-    const auto prior_scale = impl_->model.net()->prior ? impl_->model.prior_cfg_scale() : std::nullopt;
-    if (impl_->model.config().prior.own_text && prior_scale && *prior_scale != 0)
+    Impl& g = impl();
+    const TextCondition c = load_condition_file(file).to(g.device);
+    if (c.dim() != g.model.context_dim())
+      throw ConfigError(file.string() + ": " + std::to_string(c.dim()) + "-d condition, the model wants " + std::to_string(g.model.context_dim()));
+    const auto prior_scale = g.model.net()->prior ? g.model.prior_cfg_scale() : std::nullopt;
+    if (g.model.config().prior.own_text && prior_scale && *prior_scale != 0)
       throw ConfigError(file.string() + ": a condition file holds the U-Net's encoding only, and this model's prior mean reads its own text encoder; "
                                         "sample it from a prompt");
-    return impl_->run(c, file.stem().string(), n, o);
+    return g.run(c, file.stem().string(), n, o);
   });
 }
 
-std::string Generator::device() const { return impl_->device.str(); }
-std::int64_t Generator::context_dim() const { return impl_->model.context_dim(); }
+std::string Generator::device() const {
+  return api_guard([&] { return impl().device.str(); });
+}
+std::int64_t Generator::context_dim() const {
+  return api_guard([&] { return impl().model.context_dim(); });
+}
 
 }  // namespace haar

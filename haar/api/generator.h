@@ -15,13 +15,10 @@
 namespace haar {
 
 struct GeneratorOptions {
-  // haar's shipped data (default model, default head). find_package(haar) points its consumers at the
-  // installed copy (HAAR_INSTALLED_DATA_DIR); empty = $HAAR_DATA_DIR, else the library's own.
-#ifdef HAAR_INSTALLED_DATA_DIR
-  std::filesystem::path data_dir = HAAR_INSTALLED_DATA_DIR;
-#else
+  // haar's shipped data (default model, default head). Empty: $HAAR_DATA_DIR where set, else the
+  // installed copy that find_package(haar) tells its consumers of (HAAR_INSTALLED_DATA_DIR), else the
+  // library's own (haar/core/paths.h).
   std::filesystem::path data_dir;
-#endif
   std::filesystem::path model_dir;  // a model directory (model.yaml, …); empty = data_dir/models/default
   std::filesystem::path head_obj;   // an OBJ head with a `scalp` group; empty = data_dir/head/default_head.obj
   std::string device = "auto";      // auto | cpu | cuda
@@ -40,7 +37,7 @@ struct SampleOptions {
 
 class HAAR_API Generator {
  public:
-  explicit Generator(const GeneratorOptions& options = {});
+  explicit Generator(const GeneratorOptions& options = {}) : Generator(options, installed_data_dir()) {}
   ~Generator();
   Generator(Generator&&) noexcept;
   Generator& operator=(Generator&&) noexcept;
@@ -56,7 +53,17 @@ class HAAR_API Generator {
   std::int64_t context_dim() const;     // width of the text condition the model reads
 
  private:
+  // The data folder the consumer was compiled against (the CMake package's), or empty.
+  static std::filesystem::path installed_data_dir() {
+#ifdef HAAR_INSTALLED_DATA_DIR
+    return HAAR_INSTALLED_DATA_DIR;
+#else
+    return {};
+#endif
+  }
+  Generator(const GeneratorOptions& options, const std::filesystem::path& installed_data);
   struct Impl;
+  Impl& impl() const;  // throws haar::Error for a moved-from Generator
   std::unique_ptr<Impl> impl_;
 };
 

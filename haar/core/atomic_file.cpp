@@ -18,10 +18,11 @@ fs::path make_temp_name(const fs::path& target) {
   return t;
 }
 
+void refuse_directory(const fs::path& target) {
+  throw IoError(target.string() + ": is a directory; give a file name (e.g. " + (target / "out.png").string() + ")");
+}
+
 void ensure_parent(const fs::path& target) {
-  std::error_code dir_ec;
-  if (fs::is_directory(target, dir_ec))
-    throw IoError(target.string() + ": is a directory; give a file name (e.g. " + (target / "out.png").string() + ")");
   const fs::path parent = target.parent_path();
   if (parent.empty()) return;
   std::error_code ec;
@@ -33,8 +34,8 @@ void rename_onto(const fs::path& from, const fs::path& to) {
   std::error_code ec;
   fs::rename(from, to, ec);
   if (ec) {
-    const std::string why = ec.message();  // before remove() reuses ec
-    fs::remove(from, ec);
+    const std::string why = ec.message();  // before remove_all() reuses ec
+    fs::remove_all(from, ec);  // a directory being assembled, too
     throw IoError(to.string() + ": cannot move temporary file into place: " + why);
   }
 }
@@ -42,6 +43,8 @@ void rename_onto(const fs::path& from, const fs::path& to) {
 }  // namespace
 
 AtomicFile::AtomicFile(fs::path target, bool binary) : target_(std::move(target)) {
+  std::error_code ec;
+  if (fs::is_directory(target_, ec)) refuse_directory(target_);
   ensure_parent(target_);
   temp_ = make_temp_name(target_);
   out_.open(temp_, binary ? std::ios::out | std::ios::binary | std::ios::trunc : std::ios::out | std::ios::trunc);
@@ -77,14 +80,20 @@ void write_file_atomic(const fs::path& target, const std::function<void(std::ost
 }
 
 void write_path_atomic(const fs::path& target, const std::function<void(const fs::path& tmp)>& fill) {
+  // An empty directory can be replaced by a directory, nothing else by anything.
+  std::error_code ec;
+  if (fs::is_directory(target, ec) && !fs::is_empty(target, ec)) refuse_directory(target);
   ensure_parent(target);
   const fs::path tmp = make_temp_name(target);
   try {
     fill(tmp);
   } catch (...) {
-    std::error_code ec;
     fs::remove_all(tmp, ec);  // a directory being assembled, too
     throw;
+  }
+  if (fs::is_directory(target, ec) && !fs::is_directory(tmp, ec)) {
+    fs::remove_all(tmp, ec);
+    refuse_directory(target);
   }
   rename_onto(tmp, target);
 }

@@ -1,21 +1,32 @@
 #include "haar/core/paths.h"
 
+#include <dlfcn.h>
+
 #include <cstdlib>
 #include <system_error>
+#include <vector>
 
 namespace haar {
 namespace {
 
 namespace fs = std::filesystem;
 
-// PREFIX/share/haar/`sub` of an installed program PREFIX/bin/tool, or empty when the program does not
-// run from an installed tree (a build folder, a program of its own).
+// PREFIX/share/haar/`sub` of an installed tree: beside the shared libhaar this code is in (PREFIX/lib or
+// PREFIX/lib/<arch>), or beside the running program (PREFIX/bin). Empty outside an installed tree (a build
+// folder, a program of its own linked with the static library, which finds its data through the CMake
+// package instead: GeneratorOptions).
 fs::path installed(const char* sub) {
   std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return {};
-  const fs::path dir = exe.parent_path().parent_path() / "share" / "haar" / sub;
-  return fs::is_directory(dir, ec) ? dir : fs::path{};
+  std::vector<fs::path> homes;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&data_dir), &info) && info.dli_fname && *info.dli_fname) {
+    const fs::path lib = fs::absolute(info.dli_fname, ec).parent_path();
+    homes = {lib.parent_path(), lib.parent_path().parent_path()};
+  }
+  if (const fs::path exe = fs::read_symlink("/proc/self/exe", ec); !ec) homes.push_back(exe.parent_path().parent_path());
+  for (const auto& home : homes)
+    if (const fs::path dir = home / "share" / "haar" / sub; fs::is_directory(dir, ec)) return dir;
+  return {};
 }
 
 fs::path locate(const char* env_name, const char* sub, const char* source_tree) {

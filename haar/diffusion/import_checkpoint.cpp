@@ -99,6 +99,8 @@ UNetOptions reference_unet_options(const TensorTable& sd, const std::map<std::st
   o.model_channels = dim_of(need(sd, conv_in, source), 0, conv_in, source);
   o.in_channels = dim_of(need(sd, conv_in, source), 1, conv_in, source);
   o.out_channels = dim_of(need(sd, "out.2.weight", source), 0, "out.2.weight", source);
+  if (o.model_channels <= 0 || o.in_channels <= 0)
+    throw IoError(source + ": '" + conv_in + "' has an empty dimension; not a UNetModel layout");
   // Input blocks after the first: a ResBlock (`N.0.in_layers`) with an optional SpatialTransformer
   // (`N.1.proj_in`), or a Downsample (`N.0.op`) that closes a level.
   o.channel_mult.clear();
@@ -143,6 +145,9 @@ UNetOptions reference_unet_options(const TensorTable& sd, const std::map<std::st
   if (const auto head_channels = scalar_int(config, "num_head_channels", source); head_channels && *head_channels != -1)
     throw IoError(source + ": config.model.num_head_channels " + std::to_string(*head_channels) +
                   " sets the heads per level; haar's U-Net takes one num_heads (the published model has num_head_channels -1, num_heads 8)");
+  if (heads_in_config && *heads_in_config <= 0 && !num_heads)
+    throw IoError(source + ": config.model.num_heads is " + std::to_string(*heads_in_config) + "; give the head count (--num-heads; the published model has 8)");
+  if (num_heads && *num_heads <= 0) throw ConfigError("--num-heads " + std::to_string(*num_heads) + ": give a positive head count");
   if (num_heads) {
     o.num_heads = *num_heads;
     if (heads_in_config && *heads_in_config != *num_heads)
