@@ -114,6 +114,10 @@ set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 # Installed tools and a shared libhaar keep the run path to the libraries they were linked with (PyTorch's
 # wheel lies outside the system's library folders).
 set(CMAKE_INSTALL_RPATH_USE_LINK_PATH ON)
+if(NOT TORCH_INSTALL_PREFIX MATCHES "^/usr(/lib)?$")
+  # The link path leaves out folders inside the project, where scripts/install_deps.sh puts the wheel.
+  list(APPEND CMAKE_INSTALL_RPATH "${TORCH_INSTALL_PREFIX}/lib" ${HAAR_NVIDIA_LIBDIRS})
+endif()
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 include(GNUInstallDirs)
 add_library(haar_objects OBJECT ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
