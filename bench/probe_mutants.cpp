@@ -225,6 +225,9 @@ int probe_model(const std::string& tool, const fs::path& model, const fs::path& 
 
 }  // namespace
 
+// haar_data import takes the exchange formats of hair datasets; .obj polylines are converted first.
+bool runs_on(const std::string& tool, const std::string& ext) { return tool != "import" || ext != "obj"; }
+
 // One tool's run on mutant `m`, and the output it must not leave behind when it fails.
 struct Run {
   std::vector<std::string> argv;
@@ -292,6 +295,7 @@ int main(int argc, char** argv) {
         fs::create_directories(folder);
         write_bytes(m, original);
         for (const auto& t : tools) {
+          if (!runs_on(t, ext)) continue;
           const Run r = tool_run(t, fs::absolute(bin), m, dir, fs::absolute(model).string());
           fs::remove_all(r.output);
           const RunResult res = run_limited(r.argv, dir / "stderr.txt", gib, 3600);
@@ -312,6 +316,7 @@ int main(int argc, char** argv) {
         write_bytes(m, bytes);
         Outcome worst{Outcome::Accepted, ""};
         for (const auto& t : tools) {
+          if (!runs_on(t, ext)) continue;
           const Run r = tool_run(t, fs::absolute(bin), m, dir, fs::absolute(model).string());
           fs::remove_all(r.output);
           const Outcome o = classify(run_limited(r.argv, err, gib, seconds), m, r.output);
