@@ -207,11 +207,8 @@ void import_checkpoints(const Checkpoint& unet, const std::string& unet_source, 
   if (!o.text_encoder.empty() && o.vocab.empty()) throw ConfigError(o.text_encoder.string() + ": a TorchScript text encoder needs its vocab.txt (--vocab)");
   if (!o.vocab.empty() && o.text_encoder.empty()) throw ConfigError("--vocab goes with a TorchScript text encoder (--text-encoder)");
 
-  const char* part = o.use_ema ? "model_ema" : "model";
-  const TensorTable sd = unet.sub(part);
-  if (sd.empty())
-    throw IoError(unet_source + ": no '" + part + "' state dict; is this HAAR's haar_diffusion.pth?" + (o.use_ema ? " (--no-ema reads `model`)" : ""));
-  const std::string unet_name = unet_source + " [" + part + "]";
+  const TensorTable sd = reference_unet_state_dict(unet, unet_source, o.use_ema);
+  const std::string unet_name = unet_source + (o.use_ema ? " [model_ema]" : " [model]");
 
   DiffusionModelConfig c;
   c.unet = reference_unet_options(sd, unet.scalars, unet_name, o.num_heads);

@@ -357,12 +357,17 @@ void UNetImpl::set_precision(Precision p) {
   set_conv_packing(*this, p == Precision::BF16);
 }
 
-void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema) {
+std::map<std::string, CheckpointTensor> reference_unet_state_dict(const Checkpoint& checkpoint, const std::string& source, bool use_ema) {
   const char* part = use_ema ? "model_ema" : "model";
-  const Checkpoint ckpt = read_torch_checkpoint(checkpoint);
-  const auto tensors = ckpt.sub(part);
-  if (tensors.empty()) throw IoError(checkpoint.string() + ": no '" + part + "' state dict; is this HAAR's haar_diffusion.pth?");
-  load_state_dict(unet, tensors, checkpoint.string() + " [" + part + "]");
+  auto tensors = checkpoint.sub(part);
+  if (tensors.empty())
+    throw IoError(source + ": no '" + part + "' state dict; is this HAAR's haar_diffusion.pth?" + (use_ema ? " (--no-ema reads `model`)" : ""));
+  return tensors;
+}
+
+void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema) {
+  const auto tensors = reference_unet_state_dict(read_torch_checkpoint(checkpoint), checkpoint.string(), use_ema);
+  load_state_dict(unet, tensors, checkpoint.string() + (use_ema ? " [model_ema]" : " [model]"));
 }
 
 }  // namespace haar

@@ -7,10 +7,12 @@
 
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "haar/core/precision.h"
+#include "haar/io/torch_checkpoint.h"
 #include "haar/models/norm32.h"
 #include "haar/models/packed_conv.h"
 #include "haar/models/texel_mlp.h"
@@ -99,6 +101,9 @@ TORCH_MODULE(UNet);
 // by name: its `model_ema` state dict (or `model` with use_ema = false). Strict: every key and shape must
 // match the configured U-Net; errors name the file and the key.
 void load_reference_unet(UNetImpl& unet, const std::filesystem::path& checkpoint, bool use_ema = true);
+// The U-Net state dict of a checkpoint in train.py's layout: `model_ema` (or `model`), keys without the
+// prefix. IoError naming `source` when it has none.
+std::map<std::string, CheckpointTensor> reference_unet_state_dict(const Checkpoint& checkpoint, const std::string& source, bool use_ema);
 
 // Sinusoidal embedding of the noise level: [cos(σ f_k) …, sin(σ f_k) …], f_k = exp(−ln(10⁴)·k/half).
 torch::Tensor sigma_embedding(const torch::Tensor& sigma, int dim);
