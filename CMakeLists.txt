@@ -124,6 +124,9 @@ add_library(haar_objects OBJECT ${HAAR_PLAIN_SOURCES} ${HAAR_TORCH_SOURCES})
 set_target_properties(haar_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(haar_objects PRIVATE ${HAAR_WARNINGS})
 set_property(SOURCE ${CMAKE_SOURCE_DIR}/haar/api/library_info.cpp APPEND PROPERTY COMPILE_DEFINITIONS HAAR_VERSION="${PROJECT_VERSION}")
+# Where scripts/install_deps.sh puts the pretrained text encoders (paths.cpp; HAAR_DEPS_DIR there).
+set(HAAR_DEPS_DIR "${CMAKE_SOURCE_DIR}/.deps" CACHE PATH "scripts/install_deps.sh's folder (its HAAR_DEPS_DIR)")
+set_property(SOURCE ${CMAKE_SOURCE_DIR}/haar/core/paths.cpp APPEND PROPERTY COMPILE_DEFINITIONS HAAR_SOURCE_DEPS_DIR="${HAAR_DEPS_DIR}")
 # What every user of the objects needs. The header-only dependencies stay out of the installed package
 # (no public header includes them); the compiled ones go with a static library.
 set(HAAR_LINK_DEPENDENCIES -Wl,--push-state,--no-as-needed stdc++ -Wl,--pop-state ${HAAR_TORCH_LIBRARIES} ${HAAR_YAML_TARGET}
@@ -246,6 +249,9 @@ endforeach()
 install(DIRECTORY data/models/default DESTINATION share/haar/data/models)
 install(DIRECTORY data/head data/prompts DESTINATION share/haar/data)
 install(DIRECTORY configs/ DESTINATION share/haar/configs)
+if(EXISTS ${HAAR_DEPS_DIR}/text-encoders)
+  install(DIRECTORY ${HAAR_DEPS_DIR}/text-encoders/ DESTINATION share/haar/text-encoders)
+endif()
 install(EXPORT haarTargets NAMESPACE haar:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/haar)
 include(CMakePackageConfigHelpers)
 if(NOT BUILD_SHARED_LIBS)

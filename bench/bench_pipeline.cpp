@@ -26,6 +26,8 @@
 #include "haar/geometry/head_config.h"
 #include "haar/geometry/mesh_query.h"
 #include "haar/render/strand_renderer.h"
+#include "haar/text/minilm.h"
+#include "haar/text/text_transformer.h"
 #include "haar/text/tokenizer.h"
 
 namespace fs = std::filesystem;
@@ -97,6 +99,33 @@ int main(int argc, char** argv) {
       j["unet"][preset] = {{"fp32_s", t32}, {"bf16_s", t16}, {"bf16_relative_error", rel}};
       rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2, fp32", t32});
       rows.push_back({std::string("U-Net forward, ") + preset + " config, batch 2, bf16 (relative error " + fmt::format("{:.1e}", rel) + ")", t16});
+    }
+
+    // One prompt encoded, tokenizer included: the shipped frozen encoder beside the from-scratch 3-layer,
+    // 128-wide transformer of the previous default (random weights: its cost does not depend on them).
+    {
+      MiniLMTextEncoder minilm(MiniLMTextEncoder::default_dir(), device);
+      const std::vector<std::string> prompt{"long wavy hair with curtain bangs"};
+      minilm.encode(prompt);
+      const double t_minilm = median_time(runs, [&] { minilm.encode(prompt); });
+      TextTransformerOptions o;
+      o.vocab_size = minilm.tokenizer().size();
+      o.width = 128, o.layers = 3, o.heads = 4, o.max_length = 48;
+      TextTransformer scratch(o);
+      scratch->to(device);
+      scratch->eval();
+      const auto encode_scratch = [&] {
+        torch::InferenceMode guard;
+        const TokenBatch b = minilm.tokenizer().batch(prompt, o.max_length);
+        scratch->forward(b.ids.to(device), b.mask.to(device));
+      };
+      encode_scratch();
+      const double t_scratch = median_time(runs, encode_scratch);
+      j["text_encoding"] = {{"minilm_s", t_minilm}, {"transformer_s", t_scratch}, {"ratio", t_minilm / t_scratch}};
+      rows.push_back({"text encoding, one prompt: all-MiniLM-L6-v2 (tokenizer + 6 layers × 384)", t_minilm});
+      rows.push_back({fmt::format("text encoding, one prompt: the previous default's 3 × 128 transformer (MiniLM takes {:.1f}× as long)",
+                                  t_minilm / t_scratch),
+                      t_scratch});
     }
 
     // haar_sample end to end, split by stage.

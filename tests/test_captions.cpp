@@ -138,4 +138,12 @@ TEST_CASE("free text parses to the attributes it names", "[captions]") {
   CHECK(p.volume == bit(Volume::Voluminous));
   CHECK(p.bangs == (bit(Bangs::Blunt) | bit(Bangs::SideSwept) | bit(Bangs::Curtain) | bit(Bangs::Choppy)));
   CHECK(parse_caption("a nice day") == CaptionAttributes{});
+
+  // Lengths by the body and a bare forehead, as free-form prompts say them (data/prompts/eval_freeform.txt).
+  p = parse_caption("hair down to her waist in loose ringlets");
+  CHECK(p.length == bit(LengthClass::MidBack));
+  CHECK(p.texture == bit(Texture::Curly));
+  CHECK(parse_caption("waist-length sleek hair").length == bit(LengthClass::MidBack));
+  CHECK(parse_caption("straight hair that falls past her shoulders").length == (bit(LengthClass::Armpit) | bit(LengthClass::MidBack)));
+  CHECK(parse_caption("long wavy hair and a bare forehead").bangs == bit(Bangs::None));
 }

@@ -41,6 +41,8 @@ fs::path data_dir() { return locate("HAAR_DATA_DIR", "data", HAAR_SOURCE_DATA_DI
 
 fs::path config_dir() { return locate("HAAR_CONFIG_DIR", "configs", HAAR_SOURCE_CONFIG_DIR); }
 
+fs::path text_encoder_dir() { return locate("HAAR_TEXT_ENCODER_DIR", "text-encoders", HAAR_SOURCE_DEPS_DIR "/text-encoders"); }
+
 fs::path default_head_path() { return data_dir() / "head" / "default_head.obj"; }
 
 }  // namespace haar

@@ -13,6 +13,7 @@
 #include "haar/core/safetensors.h"
 #include "haar/core/utf8.h"
 #include "haar/models/module_state.h"
+#include "haar/text/minilm.h"
 #include "haar/text/precomputed_embeddings.h"
 #include "haar/text/tokenizer.h"
 #include "haar/text/torchscript_encoder.h"
@@ -22,7 +23,7 @@ namespace fs = std::filesystem;
 namespace haar {
 namespace {
 
-const std::vector<std::string> kTextSources = {"transformer", "precomputed", "torchscript", "none"};
+const std::vector<std::string> kTextSources = {"transformer", "precomputed", "torchscript", "none", "minilm"};
 const std::vector<std::string> kWeightings = {"soft_min_snr", "min_snr", "snr", "uniform"};
 
 std::string text_source_name(TextSource s) { return kTextSources[static_cast<std::size_t>(s)]; }
@@ -55,6 +56,9 @@ DiffusionModelConfig read_diffusion_model_config(ConfigReader c) {
     m.embeddings = t.get<std::string>("embeddings", "");
     m.torchscript = t.get<std::string>("module", "");
     m.max_tokens = m.transformer.max_length;
+    m.encoder_sha256 = t.get<std::string>("encoder_sha256", "");
+    if (!m.encoder_sha256.empty() && (m.encoder_sha256.size() != 64 || m.encoder_sha256.find_first_not_of("0123456789abcdef") != std::string::npos))
+      t.fail("encoder_sha256", "must be 64 lower-case hex digits (what sha256sum prints)");
     if (m.text == TextSource::Transformer && m.transformer.width != m.unet.context_dim)
       t.fail("width", "the text transformer's width " + std::to_string(m.transformer.width) +
                           " must equal unet.context_dim " + std::to_string(m.unet.context_dim));
@@ -119,6 +123,7 @@ std::string diffusion_model_yaml(const DiffusionModelConfig& m) {
   t["frozen"] = m.transformer.frozen;
   t["embeddings"] = m.embeddings;
   t["module"] = m.torchscript;
+  if (m.text == TextSource::MiniLM) t["encoder_sha256"] = m.encoder_sha256;
   YAML::Node d = root["denoiser"];
   d["sigma_data"] = m.denoiser.sigma_data;
   d["weighting"] = kWeightings[static_cast<std::size_t>(m.denoiser.weighting)];
@@ -163,6 +168,15 @@ HaarDiffusionImpl::HaarDiffusionImpl(const DiffusionModelConfig& c, std::int64_t
   } else if (prior && c.prior.own_text) {
     throw ConfigError("model.prior.text: own needs model.text.encoder: transformer (the prior's encoder is a copy of it)");
   }
+  if (c.text == TextSource::MiniLM && c.unet.context_dim != BertOptions{}.hidden)
+    context_proj = register_module("context_proj", torch::nn::Linear(BertOptions{}.hidden, c.unet.context_dim));
+}
+
+TextCondition HaarDiffusionImpl::project_text(const TextCondition& c) {
+  if (!context_proj) return c;
+  TextCondition out = c;
+  out.context = context_proj(c.context).masked_fill(~c.mask.unsqueeze(-1), 0.0f);
+  return out;
 }
 
 TextCondition HaarDiffusionImpl::encode_tokens(const torch::Tensor& ids, const torch::Tensor& mask) {
@@ -234,6 +248,8 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
     embeddings_ = std::make_unique<PrecomputedEmbeddings>(dir / "embeddings.safetensors");
   if (config_.text == TextSource::TorchScript)
     torchscript_ = std::make_unique<TorchScriptTextEncoder>(dir / "text_encoder.pt", device);
+  if (config_.text == TextSource::MiniLM)
+    minilm_ = std::make_unique<MiniLMTextEncoder>(MiniLMTextEncoder::default_dir(), device, config_.encoder_sha256);
   net_ = HaarDiffusion(config_, vocab_size);
   const fs::path weights = dir / "diffusion.safetensors";
   restore_state(*net_, read_safetensors(weights), "", weights);
@@ -277,6 +293,7 @@ TextCondition DiffusionModel::encode(const std::vector<std::string>& prompts) {
       const TokenBatch b = tokenizer_->batch(prompts, config_.max_tokens);
       return torchscript_->encode(b.ids.to(device_), b.mask.to(device_));
     }
+    case TextSource::MiniLM: return net_->project_text(minilm_->encode(prompts));
     case TextSource::None:
       throw ConfigError(dir_.string() + ": this model has no text encoder (model.text.encoder: none); sample it from a condition file "
                         "(haar_sample --condition FILE, docs/published_weights.md)");

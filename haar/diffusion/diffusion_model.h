@@ -10,6 +10,8 @@
 //   vocab.txt               WordPiece vocabulary (transformer and torchscript text sources)
 //   text_encoder.pt         TorchScript text encoder (torchscript source only)
 //   embeddings.safetensors  caption embeddings (precomputed source only)
+// The minilm source reads the installed all-MiniLM-L6-v2 (minilm.h), whose weights' SHA-256 model.yaml
+// records (model.text.encoder_sha256).
 // With the text source `none` (an imported model, import_checkpoint.h) it samples condition files only.
 #include <torch/torch.h>
 
@@ -33,8 +35,9 @@ class ConfigReader;
 class WordPieceTokenizer;
 class PrecomputedEmbeddings;
 class TorchScriptTextEncoder;
+class MiniLMTextEncoder;
 
-enum class TextSource { Transformer, Precomputed, TorchScript, None };
+enum class TextSource { Transformer, Precomputed, TorchScript, None, MiniLM };
 
 struct DiffusionModelConfig {
   UNetOptions unet;
@@ -44,6 +47,7 @@ struct DiffusionModelConfig {
   std::string embeddings;              // text = precomputed: caption embeddings file
   std::string torchscript;             // text = torchscript: scripted encoder file
   int max_tokens = 64;                 // tokenizer truncation (torchscript)
+  std::string encoder_sha256;          // text = minilm: the encoder weights' SHA-256 (set when training)
   DenoiserOptions denoiser;
   int guide_resolution = 32;  // P: the latent map is P×P guide texels
   LatentNormalization normalization = LatentNormalization::Scale;
@@ -78,11 +82,17 @@ class HaarDiffusionImpl : public torch::nn::Module {
   TextTransformer text{nullptr};
   PriorMean prior{nullptr};
   TextTransformer prior_text{nullptr};  // model.prior.text: own
+  // text = minilm with unet.context_dim ≠ 384: the trained map from the frozen encoder's token states to
+  // the width the U-Net cross-attends to.
+  torch::nn::Linear context_proj{nullptr};
 
   const DiffusionModelConfig& config() const { return config_; }
 
   // The condition of tokens (transformer source): `text`'s encoding, plus prior_text's where there is one.
   TextCondition encode_tokens(const torch::Tensor& ids, const torch::Tensor& mask);
+  // The minilm encoder's condition as the U-Net reads it: through context_proj where there is one (padding
+  // stays zero), else unchanged; training and sampling both pass through here.
+  TextCondition project_text(const TextCondition& c);
   // μ(c), the prior mean of c (needs `prior`): what prior_mean.h's forward gives on the
   // encoding the prior reads (TextCondition::prior_view with its own encoder, else `context`).
   torch::Tensor prior_mean(const TextCondition& c);
@@ -145,6 +155,7 @@ class DiffusionModel {
   std::unique_ptr<WordPieceTokenizer> tokenizer_;
   std::unique_ptr<PrecomputedEmbeddings> embeddings_;
   std::unique_ptr<TorchScriptTextEncoder> torchscript_;
+  std::unique_ptr<MiniLMTextEncoder> minilm_;
 };
 
 // Text of prompts through a tokenizer and the model's text transformers (training and sampling share it).

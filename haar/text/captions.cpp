@@ -434,6 +434,11 @@ const std::vector<Pattern>& patterns() {
     add("shoulders", Field::Length, bits({L::Shoulder}));
     add("shoulder", Field::Length, bits({L::Shoulder}));
     add("armpit", Field::Length, bits({L::Armpit}));
+    // How people name lengths by the body (free-form prompts, data/prompts/eval_freeform.txt).
+    for (const char* t : {"waist", "waist length", "down to the waist", "down to her waist", "down to his waist"})
+      add(t, Field::Length, bits({L::MidBack}));
+    for (const char* t : {"past the shoulders", "past her shoulders", "past his shoulders", "below the shoulders"})
+      add(t, Field::Length, kLong);
     add("shorter than the shoulder", Field::Length, kAboveShoulders);
     add("longer than the shoulder", Field::Length, kLong);
     add("shorter than the middle of the neck", Field::Length, kAboveNeck);
@@ -444,7 +449,7 @@ const std::vector<Pattern>& patterns() {
     for (const char* t : {"kinky", "coils", "coily", "coiled", "tight coils", "kinky curls"})
       add(t, Field::Texture, value_bit(Texture::Kinky));
     for (const char* t : {"bangs", "bang", "fringe"}) add(t, Field::Bangs, kAnyBangs);
-    for (const char* t : {"no bang", "without bangs", "without a fringe", "without fringe"})
+    for (const char* t : {"no bang", "without bangs", "without a fringe", "without fringe", "bare forehead"})
       add(t, Field::Bangs, value_bit(Bangs::None));
     for (const char* t : {"blunt bang", "straight bang", "blunt cut bangs"}) add(t, Field::Bangs, value_bit(Bangs::Blunt));
     for (const char* t : {"side swept bang", "swept bangs", "side bangs", "asymmetrical bangs"})

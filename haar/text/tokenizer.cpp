@@ -58,21 +58,63 @@ std::uint32_t decode_utf8(const std::string& s, std::size_t i, std::size_t n) {
   return ((byte(0) & 0x07) << 18) | ((byte(1) & 0x3F) << 12) | ((byte(2) & 0x3F) << 6) | (byte(3) & 0x3F);
 }
 
-// What BERT drops before splitting: C1 controls, the replacement character and the invisible format
-// characters (zero-width spaces and joiners, byte-order mark) that editors and web copies leave in text.
-bool is_dropped(std::uint32_t cp) {
-  return (cp >= 0x80 && cp <= 0x9F) || cp == 0xFFFD || cp == 0xFEFF || (cp >= 0x200B && cp <= 0x200F) ||
-         (cp >= 0x2060 && cp <= 0x2064);
+struct BertRange {
+  std::uint32_t first, last;
+  std::uint8_t kind;  // BertKind
+  std::int32_t delta;
+  std::int16_t string;
+};
+enum BertKind : std::uint8_t { kDrop = 0, kSpace = 1, kIsolate = 2, kKeep = 3 };
+#include "haar/text/bert_unicode_table.inc"
+
+void append_utf8(std::uint32_t cp, std::string& out) {
+  if (cp < 0x80) {
+    out += static_cast<char>(cp);
+  } else if (cp < 0x800) {
+    out += static_cast<char>(0xC0 | (cp >> 6));
+    out += static_cast<char>(0x80 | (cp & 0x3F));
+  } else if (cp < 0x10000) {
+    out += static_cast<char>(0xE0 | (cp >> 12));
+    out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+    out += static_cast<char>(0x80 | (cp & 0x3F));
+  } else {
+    out += static_cast<char>(0xF0 | (cp >> 18));
+    out += static_cast<char>(0x80 | ((cp >> 12) & 0x3F));
+    out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+    out += static_cast<char>(0x80 | (cp & 0x3F));
+  }
 }
 
-bool is_punctuation(unsigned char c) {
-  return (c >= 33 && c <= 47) || (c >= 58 && c <= 64) || (c >= 91 && c <= 96) || (c >= 123 && c <= 126);
+// What BERT's uncased basic tokenizer makes of one code point (bert_unicode_table.inc): its kind, and the
+// text it stands for after NFC, lower-casing, NFD and dropping combining marks, appended to `out`.
+BertKind bert_char(std::uint32_t cp, std::string& out) {
+  if (cp >= 0xAC00 && cp <= 0xD7A3) {  // a Hangul syllable: NFD spells it as its two or three jamo
+    const std::uint32_t s = cp - 0xAC00;
+    append_utf8(0x1100 + s / 588, out);
+    append_utf8(0x1161 + (s % 588) / 28, out);
+    if (s % 28 != 0) append_utf8(0x11A7 + s % 28, out);
+    return kKeep;
+  }
+  const auto it = std::upper_bound(std::begin(kBertRanges), std::end(kBertRanges), cp,
+                                   [](std::uint32_t c, const BertRange& r) { return c < r.first; });
+  if (it == std::begin(kBertRanges) || cp > std::prev(it)->last) return kDrop;  // surrogates: not valid UTF-8 anyway
+  const BertRange& r = *std::prev(it);
+  const auto kind = static_cast<BertKind>(r.kind);
+  if (kind == kDrop || kind == kSpace) return kind;
+  if (r.string >= 0)
+    out += kBertStrings[r.string];
+  else
+    append_utf8(static_cast<std::uint32_t>(static_cast<std::int64_t>(cp) + r.delta), out);
+  return kind;
 }
 
-// BERT's basic tokenizer, uncased; non-ASCII letters pass through unchanged (no accent stripping).
+// BERT's uncased basic tokenizer (Hugging Face's BasicTokenizer, do_lower_case): control and format
+// characters dropped, whitespace splits, punctuation and CJK ideographs become words of their own, letters
+// are lower-cased and stripped of accents. One difference: Greek final sigma is not special-cased (Σ at a
+// word's end becomes σ, where Python's lower() gives ς).
 std::vector<std::string> basic_tokenize(const std::string& text) {
   std::vector<std::string> words;
-  std::string word;
+  std::string word, piece;
   const auto flush = [&] {
     if (!word.empty()) words.push_back(std::move(word));
     word.clear();
@@ -83,22 +125,18 @@ std::vector<std::string> basic_tokenize(const std::string& text) {
       ++i;
       continue;
     }
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    if (n == 1) {
-      if (c == ' ' || c == '\t' || c == '\n' || c == '\r') {
-        flush();
-      } else if (is_punctuation(c)) {
-        flush();
-        words.emplace_back(1, static_cast<char>(c));
-      } else if (c >= 32 && c != 127) {  // other ASCII controls (\0, \v, \f, ESC, …) are dropped
-        word += (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : static_cast<char>(c);
-      }
-    } else if (const std::uint32_t cp = decode_utf8(text, i, n); cp == 0xA0) {
-      flush();  // no-break space
-    } else if (!is_dropped(cp)) {
-      word.append(text, i, n);
-    }
+    const std::uint32_t cp = n == 1 ? static_cast<unsigned char>(text[i]) : decode_utf8(text, i, n);
     i += n;
+    piece.clear();
+    switch (bert_char(cp, piece)) {
+      case kDrop: break;
+      case kSpace: flush(); break;
+      case kIsolate:
+        flush();
+        if (!piece.empty()) words.push_back(piece);
+        break;
+      case kKeep: word += piece; break;
+    }
   }
   flush();
   return words;
@@ -210,7 +248,7 @@ TokenBatch WordPieceTokenizer::batch(const std::vector<std::string>& texts, int 
   for (const std::string& t : texts) {
     std::vector<std::int64_t> ids = encode(t);
     if (ids.size() > static_cast<std::size_t>(max_length)) {
-      spdlog::warn("a text of {} tokens is cut to the text encoder's limit of {} (model.text.max_length): \"{}…\"", ids.size(), max_length,
+      spdlog::warn("a text of {} tokens is cut to the text encoder's limit of {} tokens: \"{}…\"", ids.size(), max_length,
                    t.substr(0, 40));
       ids.resize(static_cast<std::size_t>(max_length));
       ids.back() = sep_;

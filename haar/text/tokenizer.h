@@ -1,9 +1,11 @@
 #pragma once
 // BERT-uncased WordPiece tokenization over a `vocab.txt` (one token per line, id = line number - 1), so a
 // vocabulary from Hugging Face and one built here from the captions (write_vocab, `haar_data vocab`) are
-// interchangeable. Text is cleaned and split as BERT's basic tokenizer does (ASCII lower-casing, control
-// characters dropped, punctuation as separate tokens), then each word is split greedily into the longest
-// vocabulary pieces, continuation pieces spelled `##piece`.
+// interchangeable. Text is cleaned and split as BERT's uncased basic tokenizer does (control and format
+// characters dropped, Unicode lower-casing and accent stripping, punctuation and CJK ideographs as separate
+// tokens; the per-character table is generated from the Unicode database, bert_unicode_table.inc), then
+// each word is split greedily into the longest vocabulary pieces, continuation pieces spelled `##piece`.
+// Ids equal Hugging Face's BertTokenizer's on all-MiniLM-L6-v2's vocabulary (tests/test_minilm.cpp).
 #include <torch/torch.h>
 
 #include <cstdint>

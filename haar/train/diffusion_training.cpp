@@ -18,12 +18,16 @@
 #include "haar/render/strand_renderer.h"
 #include "haar/text/precomputed_embeddings.h"
 #include "haar/text/tokenizer.h"
+#include "haar/text/minilm.h"
 #include "haar/text/torchscript_encoder.h"
 
 namespace fs = std::filesystem;
 
 namespace haar {
 namespace {
+
+// Text sources that tokenize with the model directory's own vocab.txt.
+bool uses_vocab(TextSource s) { return s == TextSource::Transformer || s == TextSource::TorchScript; }
 
 // One split's captioned hairstyles: raw latent maps [N, C, T, T] float16, their captions flattened
 // (caption k of hairstyle i is text[first[i] + k], k < count[i]) and their record indices.
@@ -77,10 +81,14 @@ DiffusionPreviewConfig read_preview_config(ConfigReader c) {
 // encoder is trained, so it must run inside the step) or looked up once (frozen sources).
 class ConditionSource {
  public:
-  ConditionSource(const DiffusionModelConfig& m, const CaptionTable& captions, const fs::path& vocab, torch::Device device)
+  // `minilm`: the loaded encoder (text = minilm), shared by every source of a run.
+  ConditionSource(const DiffusionModelConfig& m, const CaptionTable& captions, const fs::path& vocab, torch::Device device,
+                  MiniLMTextEncoder* minilm = nullptr)
       : source_(m.text), device_(device) {
     if (m.text == TextSource::Precomputed) {
       fixed_ = PrecomputedEmbeddings(m.embeddings).lookup(captions.text);
+    } else if (m.text == TextSource::MiniLM) {
+      fixed_ = encode_captions_cached(*minilm, captions.text);
     } else {
       const WordPieceTokenizer tok(vocab);
       tokens_ = tok.batch(captions.text, m.transformer.max_length);
@@ -95,6 +103,7 @@ class ConditionSource {
     if (fixed_.context.defined()) fixed_ = fixed_.to(device);
   }
   TextCondition rows(HaarDiffusionImpl& net, const torch::Tensor& index) const {
+    if (source_ == TextSource::MiniLM) return net.project_text(select_rows(fixed_, index.to(device_)));
     if (source_ != TextSource::Transformer) return select_rows(fixed_, index.to(device_));
     torch::Tensor ids = tokens_.ids.index_select(0, index), mask = tokens_.mask.index_select(0, index);
     const std::int64_t L = mask.any(0).nonzero().max().item<std::int64_t>() + 1;  // trim shared padding
@@ -158,18 +167,34 @@ struct WarmStart {
 WarmStart warm_start_state(DiffusionTrainingConfig& c, const LatentStore& store) {
   DiffusionModel source(c.init_from, torch::kCPU);
   const DiffusionModelConfig& s = source.config();
-  if (s.normalization != c.model.normalization || s.text != c.model.text || s.guide_resolution != c.model.guide_resolution)
+  // A warm start onto the frozen encoder keeps the U-Net (its cross-attention then learns the new
+  // encoder's tokens through context_proj) and leaves the source's own text encoders behind.
+  const bool new_text = s.text != c.model.text && c.model.text == TextSource::MiniLM;
+  if (s.normalization != c.model.normalization || (s.text != c.model.text && !new_text) || s.guide_resolution != c.model.guide_resolution)
     throw ConfigError(
         "init_from " + c.init_from +
-        ": the source model's latents (normalise, guide_resolution) or text encoder differ from model:; a warm start may only add modules");
+        ": the source model's latents (normalise, guide_resolution) or text encoder differ from model:; a warm start may only add modules "
+        "(or move onto text.encoder: minilm)");
   if (!same_tensors(named_state(*source.vae()), read_safetensors(store.vae_file())))
     throw ConfigError("init_from " + c.init_from + ": its VAE differs from " + store.vae_file() +
                       ", which encoded the latent store; encode the dataset with the source model's vae.safetensors");
   c.model.normalizer = s.normalizer;
   c.model.latent_scale = s.latent_scale;
-  if (c.model.text != TextSource::Precomputed && c.model.vocab.empty()) c.model.vocab = (source.dir() / "vocab.txt").string();
-  HaarDiffusion net(c.model, c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(c.model.vocab).size());
-  const TensorMap from = named_state(*source.net());
+  if (uses_vocab(c.model.text) && c.model.vocab.empty()) c.model.vocab = (source.dir() / "vocab.txt").string();
+  HaarDiffusion net(c.model, uses_vocab(c.model.text) ? WordPieceTokenizer(c.model.vocab).size() : 0);
+  TensorMap from = named_state(*source.net());
+  if (new_text) {
+    std::size_t left = 0;
+    for (auto it = from.begin(); it != from.end();)
+      if (it->first.rfind("text.", 0) == 0 || it->first.rfind("prior_text.", 0) == 0) {
+        it = from.erase(it);
+        ++left;
+      } else {
+        ++it;
+      }
+    spdlog::info("warm start onto {}: the source's text encoder{} ({} tensors) left behind", MiniLMTextEncoder::kName,
+                 s.prior.own_text ? "s" : "", left);
+  }
   const std::vector<std::string> fresh = restore_state_keeping_new(*net, from, source.dir() / "diffusion.safetensors");
   spdlog::info("warm start from {}: {} tensors copied, {} newly initialised{}{}", c.init_from, from.size(), fresh.size(),
                fresh.empty() ? "" : ", e.g. ", fresh.empty() ? "" : fresh.front());
@@ -213,8 +238,8 @@ DiffusionTrainingConfig read_diffusion_training_config(ConfigReader& root) {
   c.data = read_data_config(root.section("data", true));
   c.model = read_diffusion_model_config(root.section("model", true));
   if (c.model.text == TextSource::None)
-    throw ConfigError("model.text.encoder: none is for imported models sampled from condition files; train with transformer, "
-                      "precomputed or torchscript");
+    throw ConfigError("model.text.encoder: none is for imported models sampled from condition files; train with minilm, "
+                      "transformer, precomputed or torchscript");
   c.train = read_train_config(root.section("train"));
   c.preview = read_preview_config(root.section("preview"));
   c.head = read_head_config(root.section("head"));
@@ -315,14 +340,19 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const torch::Tensor mask = store.map(0).mask;
 
   fs::path vocab = c.model.vocab;
-  if (c.model.text != TextSource::Precomputed && vocab.empty()) {
+  if (uses_vocab(c.model.text) && vocab.empty()) {
     vocab = run_dir / "vocab.txt";
     // Rank 0 writes it; another rank without a shared filesystem writes the same one (a function of the captions).
     if ((!group || group->is_main()) && !fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
     if (group) group->barrier("waiting for rank 0's vocabulary");
     if (!fs::exists(vocab)) WordPieceTokenizer::write_vocab(train.captions.text, vocab);
   }
-  std::int64_t vocab_size = c.model.text == TextSource::Precomputed ? 0 : WordPieceTokenizer(vocab).size();
+  std::int64_t vocab_size = uses_vocab(c.model.text) ? WordPieceTokenizer(vocab).size() : 0;
+  std::unique_ptr<MiniLMTextEncoder> minilm;
+  if (c.model.text == TextSource::MiniLM) {
+    minilm = std::make_unique<MiniLMTextEncoder>(MiniLMTextEncoder::default_dir(), device, c.model.encoder_sha256);
+    c.model.encoder_sha256 = minilm->sha256();
+  }
   {
     const torch::Tensor texels = in_scalp_latents(train.maps, mask);
     if (c.model.latent_scale <= 0) c.model.latent_scale = c.model.denoiser.sigma_data / texels.std().item<double>();
@@ -338,7 +368,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   const torch::Tensor prior_mean_init = c.model.prior.rank > 0 && warm.fresh_prior
                                             ? data_mean_map(train.maps, mask, c.model.normalizer, P, derive_seed(c.train.seed, "diffusion/prior_mean"))
                                             : torch::Tensor();
-  const ConditionSource conditions(c.model, train.captions, vocab, device);
+  const ConditionSource conditions(c.model, train.captions, vocab, device, minilm.get());
   Trainer trainer(
       [&] {
         HaarDiffusion net(c.model, vocab_size);
@@ -384,7 +414,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   };
 
   std::unique_ptr<ConditionSource> val_conditions;
-  if (val.maps.defined()) val_conditions = std::make_unique<ConditionSource>(c.model, val.captions, vocab, device);
+  if (val.maps.defined()) val_conditions = std::make_unique<ConditionSource>(c.model, val.captions, vocab, device, minilm.get());
   // Held-out loss at fixed noise: comparable between steps because the seed is fixed.
   trainer.set_validation([&](torch::nn::Module&, std::int64_t) -> std::map<std::string, double> {
     if (!val.maps.defined()) return {};
@@ -420,7 +450,7 @@ bool train_diffusion(const DiffusionTrainingConfig& c0, const fs::path& run_dir,
   }
   CaptionTable preview_captions;
   preview_captions.text = c.preview.prompts;
-  const ConditionSource preview_conditions(c.model, preview_captions, vocab, device);
+  const ConditionSource preview_conditions(c.model, preview_captions, vocab, device, minilm.get());
   trainer.set_preview([&](torch::nn::Module&, std::int64_t step) {
     write_png(run_dir / "preview.png", preview_sheet(*ema, c, preview_conditions, *vae, head, guides, device, step));
     return std::map<std::string, double>{};
