@@ -179,7 +179,7 @@ int main(int argc, char** argv) {
       if (paper) {
         ConfigReader root = ConfigReader::from_file(config_dir() / "diffusion" / "paper.yaml");
         const DiffusionModelConfig pc = read_diffusion_model_config(root.section("model", true));
-        const WordPieceTokenizer tok(model.dir() / "vocab.txt");
+        const WordPieceTokenizer tok(MiniLMTextEncoder::default_dir() / "vocab.txt");  // sizes the paper net's embedding
         torch::manual_seed(0);
         HaarDiffusion net(pc, tok.size());
         randomise_zero_parameters(*net);

@@ -1,10 +1,10 @@
 // libFuzzer target: the WordPiece tokenizer. The first byte chooses what the rest is: a prompt through
-// the shipped model's vocabulary (encode, tokens, a padded batch), or a vocab.txt that a sentence is
-// tokenized with.
+// the shipped text encoder's vocabulary (all-MiniLM-L6-v2's, installed by scripts/install_deps.sh: encode,
+// tokens, a padded batch), or a vocab.txt that a sentence is tokenized with.
 #include <memory>
 
 #include "fuzz_util.h"
-#include "haar/core/paths.h"
+#include "haar/text/minilm.h"
 #include "haar/text/tokenizer.h"
 
 namespace {
@@ -12,7 +12,7 @@ const haar::WordPieceTokenizer* shipped = nullptr;
 }
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  shipped = new haar::WordPieceTokenizer(haar::data_dir() / "models" / "default" / "vocab.txt");
+  shipped = new haar::WordPieceTokenizer(haar::MiniLMTextEncoder::default_dir() / "vocab.txt");
   return 0;
 }
 

@@ -45,5 +45,8 @@ BUILD_DIR=${HAAR_BUILD_DIR:-$DEFAULT_DIR}
 JOBS=${HAAR_JOBS:-$(nproc)}
 GEN=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$BUILD_DIR/Makefile" ]; then GEN=(-G Ninja); fi
-cmake -S . -B "$BUILD_DIR" "${GEN[@]}" -DCMAKE_BUILD_TYPE="${HAAR_BUILD_TYPE:-Release}" "${TORCH_ARGS[@]}" "${ARGS[@]}"
+# Where install_deps.sh put the text encoder, when not in .deps.
+DEPS_ARGS=()
+if [ -n "${HAAR_DEPS_DIR:-}" ]; then DEPS_ARGS=(-DHAAR_DEPS_DIR="$HAAR_DEPS_DIR"); fi
+cmake -S . -B "$BUILD_DIR" "${GEN[@]}" -DCMAKE_BUILD_TYPE="${HAAR_BUILD_TYPE:-Release}" "${TORCH_ARGS[@]}" "${DEPS_ARGS[@]}" "${ARGS[@]}"
 cmake --build "$BUILD_DIR" -j "$JOBS"

@@ -37,7 +37,7 @@ def classify(cp):
     c = chr(cp)
     if cp == 0 or cp == 0xFFFD or (ud.category(c).startswith("C") and c not in "\t\n\r"):
         return DROP, c
-    if c in " \t\n\r" or ud.category(c) == "Zs":
+    if c in " \t\n\r" or ud.category(c) == "Zs" or c.isspace():  # isspace: U+2028/9, where str.split() splits
         return SPACE, c
     m = mapped(c)
     if is_cjk(cp) or (len(m) == 1 and is_punct(m)):

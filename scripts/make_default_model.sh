@@ -21,8 +21,7 @@ HAAR_CONFIG=configs/diffusion/cpu_texel.yaml HAAR_RUN=runs/diffusion_texel scrip
 HAAR_CONFIG=configs/diffusion/cpu_texture.yaml HAAR_RUN=runs/diffusion_texel_text scripts/train_diffusion_cpu.sh
 HAAR_CONFIG=configs/diffusion/cpu_prior_own.yaml HAAR_RUN=runs/prior_own scripts/train_diffusion_cpu.sh
 HAAR_CONFIG=configs/diffusion/cpu_minilm.yaml HAAR_RUN=runs/minilm scripts/train_diffusion_cpu.sh
-rm -rf data/models/default
-mkdir -p data/models/default
+rm -f data/models/default/vocab.txt  # the transformer-era default's; README.md stays
 cp runs/minilm/model/* data/models/default/
 # The prior's guidance, measured in docs/eval/report.md ("A prior mean with its own text encoder").
 printf '  prior_cfg_scale: %s\n  prior_sigma_min: %s\n' "$PRIOR_CFG" "$PRIOR_SIGMA_MIN" >> data/models/default/model.yaml

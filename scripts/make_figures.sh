@@ -20,6 +20,14 @@ PROMPTS=("short straight hair" "long straight hair" "long curly hair" "chin leng
 args=()
 for p in "${PROMPTS[@]}"; do args+=(-p "$p"); done
 build/haar_sample --model "$M" "${args[@]}" --seed 1 --strands 30000 --formats png -o "$OUT/prompts" --sheet docs/images/prompts.png
+# Free-form prompts, none of them a training caption (docs/text_encoder.md).
+FREE=("hair down to her waist in loose ringlets" "a cropped cut" "she has long straight hair past her shoulders"
+      "shoulder-length hair with soft waves and curtain bangs" "a pixie cut with a side-swept fringe" "tight coily curls, short"
+      "a sleek chin-length bob, no bangs" "long flowing waves parted in the middle" "messy medium-length curls with choppy bangs"
+      "very long kinky hair" "a short wavy cut with a bare forehead" "mid-length straight hair with a blunt fringe")
+args=()
+for p in "${FREE[@]}"; do args+=(-p "$p"); done
+build/haar_sample --model "$M" "${args[@]}" --seed 1 --strands 30000 --formats png -o "$OUT/freeform" --sheet docs/images/freeform_prompts.png
 
 build/haar_sample --model "$M" -p "long straight hair" --seed 3 --strands 0 --formats data -o "$OUT/edit_input"
 build/haar_edit --model "$M" --input "$OUT/edit_input/sample_000_latent.safetensors" --prompt "short hair" --strands 0 -o "$OUT/edit"
@@ -30,6 +38,7 @@ cp "$OUT/edit/edit.json" docs/eval/edit.json
 cp "$OUT/edit_noft/edit.json" docs/eval/edit_no_finetune.json
 cp "$OUT/edit_noise/edit.json" docs/eval/edit_from_noise.json
 
-build/haar_eval --model "$M" --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt -o docs/eval
+cat data/prompts/eval_simple.txt data/prompts/eval_freeform.txt > out/eval_prompts.txt
+build/haar_eval --model "$M" --data out/data/synth_train.h5 --prompts out/eval_prompts.txt -o docs/eval
 build/bench_pipeline --model "$M" --json docs/benchmarks.json --md out/bench/pipeline.md
 build/bench_unet | tee out/bench/unet.txt

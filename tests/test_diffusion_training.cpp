@@ -28,6 +28,7 @@
 #include "haar/geometry/mesh_query.h"
 #include "haar/geometry/scalp.h"
 #include "haar/models/module_state.h"
+#include "haar/text/minilm.h"
 #include "haar/train/diffusion_training.h"
 #include "test_util.h"
 #include "tiny_dataset.h"
@@ -355,6 +356,42 @@ TEST_CASE("init_from warm-starts a run from a model directory and may add a texe
   warm.init_from = (t.dir / "nowhere").string();
   CHECK_THROWS_WITH(haar::train_diffusion(warm, t.dir / "nowhere_run", false, torch::kCPU), Catch::Contains("model.yaml"));
   CHECK(!fs::exists(t.dir / "nowhere_run"));
+}
+
+TEST_CASE("model.text.encoder: minilm trains on the frozen encoder's cached caption states, warm-started from a transformer model",
+          "[diffusion][train][minilm]") {
+  TinyRun t("diffusion_minilm", 4);
+  REQUIRE(haar::train_diffusion(t.config, t.run, false, torch::kCPU));
+  const fs::path cache = t.dir / "cache_home";
+  setenv("HAAR_CACHE_DIR", cache.c_str(), 1);
+  haar::DiffusionTrainingConfig mini = t.config;
+  mini.model.text = haar::TextSource::MiniLM;
+  mini.init_from = (t.run / "model").string();
+  mini.train.steps = 2;
+  REQUIRE(haar::train_diffusion(mini, t.dir / "mini", false, torch::kCPU));
+  unsetenv("HAAR_CACHE_DIR");
+  const fs::path dir = t.dir / "mini" / "model";
+  const auto weights = haar::read_safetensors(dir / "diffusion.safetensors");
+  REQUIRE(weights.count("context_proj.weight"));
+  CHECK(weights.at("context_proj.weight").sizes() == torch::IntArrayRef({32, 384}));
+  for (const auto& [name, tensor] : weights) CHECK(name.rfind("text.", 0) != 0);  // the source's encoder stayed behind
+  CHECK(std::distance(fs::directory_iterator(cache / "text-embeddings"), fs::directory_iterator{}) >= 1);
+  const std::string yaml = haar::testing::read_text(dir / "model.yaml");
+  CHECK(yaml.find("encoder: minilm") != std::string::npos);
+  const haar::MiniLMTextEncoder installed;
+  REQUIRE(yaml.find("encoder_sha256: " + installed.sha256()) != std::string::npos);
+  {
+    haar::DiffusionModel model(dir, torch::kCPU);
+    const haar::TextCondition c = model.encode({"hair down to her waist", "a buzz cut"});
+    CHECK(c.dim() == 32);
+    CHECK(c.context.masked_select(~c.mask.unsqueeze(-1)).abs().sum().item<double>() == 0.0);
+    CHECK_THROWS_AS(model.encode({"  "}), haar::ConfigError);
+  }
+  // A model trained on other weights than the installed ones is refused, naming the install command.
+  std::string other = yaml;
+  other.replace(other.find(installed.sha256()), 64, std::string(64, 'a'));
+  haar::testing::write_text(dir / "model.yaml", other);
+  CHECK_THROWS_WITH(haar::DiffusionModel(dir, torch::kCPU), Catch::Contains("sha256") && Catch::Contains("scripts/install_deps.sh"));
 }
 
 namespace {

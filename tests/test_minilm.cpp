@@ -73,6 +73,8 @@ TEST_CASE("the tokenizer gives the reference ids on the model's vocabulary", "[m
     REQUIRE(b.ids.size(1) == want.size(0));
     CHECK(b.ids[0].equal(want));
   }
+  // Line and paragraph separators split words as Python's str.split() does.
+  CHECK(tok.tokens("long\u2028hair\u2029cut") == std::vector<std::string>{"long", "hair", "cut"});
 }
 
 TEST_CASE("token states and sentence embeddings equal the reference's, batched with padding", "[minilm]") {

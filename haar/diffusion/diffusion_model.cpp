@@ -249,7 +249,7 @@ DiffusionModel::DiffusionModel(const fs::path& dir, torch::Device device) : dir_
   if (config_.text == TextSource::TorchScript)
     torchscript_ = std::make_unique<TorchScriptTextEncoder>(dir / "text_encoder.pt", device);
   if (config_.text == TextSource::MiniLM)
-    minilm_ = std::make_unique<MiniLMTextEncoder>(MiniLMTextEncoder::default_dir(), device, config_.encoder_sha256);
+    minilm_ = std::make_unique<MiniLMTextEncoder>(MiniLMTextEncoder::default_dir(dir), device, config_.encoder_sha256);
   net_ = HaarDiffusion(config_, vocab_size);
   const fs::path weights = dir / "diffusion.safetensors";
   restore_state(*net_, read_safetensors(weights), "", weights);

@@ -89,7 +89,15 @@ torch::Tensor mean_pooled_sentence(const torch::Tensor& states, const torch::Ten
   return torch::nn::functional::normalize(mean, torch::nn::functional::NormalizeFuncOptions().p(2).dim(-1).eps(1e-12));
 }
 
-fs::path MiniLMTextEncoder::default_dir() { return text_encoder_dir() / kName; }
+fs::path MiniLMTextEncoder::default_dir(const fs::path& model_dir) {
+  const fs::path configured = text_encoder_dir() / kName;
+  std::error_code ec;
+  if (model_dir.empty() || fs::is_directory(configured, ec)) return configured;
+  const fs::path models = fs::absolute(model_dir, ec).parent_path();  // PREFIX/share/haar/data/models
+  if (models.filename() == "models" && models.parent_path().filename() == "data")
+    if (const fs::path beside = models.parent_path().parent_path() / "text-encoders" / kName; fs::is_directory(beside, ec)) return beside;
+  return configured;
+}
 
 MiniLMTextEncoder::MiniLMTextEncoder(const fs::path& dir, torch::Device device, const std::string& expected_sha256)
     : dir_(dir), device_(device) {
@@ -135,11 +143,25 @@ TextCondition MiniLMTextEncoder::encode(const std::vector<std::string>& prompts)
   return TextCondition{states.clone(), mask.clone()};
 }
 
-TextCondition encode_captions_cached(MiniLMTextEncoder& encoder, const std::vector<std::string>& captions) {
+CaptionStates encode_captions_cached(MiniLMTextEncoder& encoder, const std::vector<std::string>& captions) {
   if (captions.empty()) throw ShapeError("encode_captions_cached: no captions");
   const std::set<std::string> unique_set(captions.begin(), captions.end());
   const std::vector<std::string> unique(unique_set.begin(), unique_set.end());
+  for (const std::string& c : unique)
+    if (encoder.tokenizer().encode(c).size() <= 2)
+      throw ConfigError("caption \"" + c + "\" is empty (nothing but spaces or invisible characters); fix or drop it in the dataset");
+  CaptionStates out;
+  std::map<std::string, std::int64_t> row;
+  for (std::size_t i = 0; i < unique.size(); ++i) row[unique[i]] = static_cast<std::int64_t>(i);
+  std::vector<std::int64_t> index;
+  for (const std::string& c : captions) index.push_back(row.at(c));
+  out.row = torch::tensor(index, torch::kLong);
+
+  // Keyed by what the states depend on: the weights, the tokenizer (its table's version), the length limit, the captions.
+  constexpr std::uint64_t kTokenizerVersion = 2;
   std::uint64_t key = fnv1a(encoder.sha256().data(), encoder.sha256().size());
+  const std::uint64_t settings[2] = {kTokenizerVersion, static_cast<std::uint64_t>(MiniLMTextEncoder::kMaxLength)};
+  key = fnv1a(settings, sizeof settings, key);
   for (const std::string& c : unique) key = fnv1a(c.c_str(), c.size() + 1, key);  // with its NUL: "ab","c" ≠ "a","bc"
   char name[64];
   std::snprintf(name, sizeof name, "minilm-%016llx.safetensors", static_cast<unsigned long long>(key));
@@ -147,12 +169,13 @@ TextCondition encode_captions_cached(MiniLMTextEncoder& encoder, const std::vect
   std::error_code ec;
   if (fs::exists(file, ec)) {
     try {
-      return PrecomputedEmbeddings(file).lookup(captions);
+      out.unique = PrecomputedEmbeddings(file).lookup(unique);
+      return out;
     } catch (const Error& e) {
       spdlog::warn("{}; recomputing it", e.what());
     }
   }
-  spdlog::info("encoding {} captions with {} (once; cached in {})", unique.size(), MiniLMTextEncoder::kName, file.string());
+  spdlog::info("encoding {} distinct captions with {} (once; cached in {})", unique.size(), MiniLMTextEncoder::kName, file.string());
   std::vector<TextCondition> parts;
   constexpr std::size_t kBatch = 64;
   for (std::size_t s = 0; s < unique.size(); s += kBatch) {
@@ -160,19 +183,14 @@ TextCondition encode_captions_cached(MiniLMTextEncoder& encoder, const std::vect
                                          unique.begin() + static_cast<std::ptrdiff_t>(std::min(unique.size(), s + kBatch)));
     parts.push_back(encoder.encode(chunk).to(torch::kCPU));
   }
-  const TextCondition all = concat_conditions(parts);
+  out.unique = concat_conditions(parts);
   fs::create_directories(file.parent_path(), ec);
   try {
-    PrecomputedEmbeddings::write(file, unique, all.context, all.mask);
-    return PrecomputedEmbeddings(file).lookup(captions);
+    PrecomputedEmbeddings::write(file, unique, out.unique.context, out.unique.mask);
   } catch (const Error& e) {  // a cache is an optimisation: an unwritable one costs time, not the run
     spdlog::warn("{}; the caption encodings are not cached", e.what());
   }
-  std::map<std::string, std::int64_t> row;
-  for (std::size_t i = 0; i < unique.size(); ++i) row[unique[i]] = static_cast<std::int64_t>(i);
-  std::vector<std::int64_t> index;
-  for (const std::string& c : captions) index.push_back(row.at(c));
-  return select_rows(all, torch::tensor(index, torch::kLong));
+  return out;
 }
 
 }  // namespace haar

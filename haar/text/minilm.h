@@ -71,8 +71,10 @@ class MiniLMTextEncoder {
   static constexpr const char* kName = "all-MiniLM-L6-v2";
   static constexpr int kMaxLength = 256;  // tokens, [CLS] and [SEP] included: sentence-transformers' max_seq_length
 
-  // The encoder's folder: text_encoder_dir()/all-MiniLM-L6-v2.
-  static std::filesystem::path default_dir();
+  // The encoder's folder: text_encoder_dir()/all-MiniLM-L6-v2; where that does not exist and `model_dir`
+  // lies in an installed tree (PREFIX/share/haar/data/models/NAME), that tree's share/haar/text-encoders
+  // (a program linked with the static library finds the installed encoder beside the installed model).
+  static std::filesystem::path default_dir(const std::filesystem::path& model_dir = {});
 
   // Reads dir/model.safetensors and dir/vocab.txt. IoError naming the file: the folder missing (with the
   // install command), a damaged file, a tensor of another shape or dtype. `expected_sha256` (a model
@@ -103,11 +105,14 @@ class MiniLMTextEncoder {
   std::string sha256_;
 };
 
-// The token states of a fixed set of captions (a dataset's), computed once per encoder and caption set
-// and kept in default_cache_dir()/text-embeddings/ in the precomputed-embeddings layout
+// The token states of a fixed set of captions (a dataset's), computed once per encoder, tokenizer version
+// and caption set and kept in default_cache_dir()/text-embeddings/ in the precomputed-embeddings layout
 // (precomputed_embeddings.h): a rerun, a resumed run or another run on the same dataset reads them back.
-// Rows follow `captions` (duplicates allowed); context [N, L, 384] float32 on the CPU. A damaged cache
-// file is recomputed (with a warning).
-TextCondition encode_captions_cached(MiniLMTextEncoder& encoder, const std::vector<std::string>& captions);
+// A damaged cache file is recomputed (with a warning). ConfigError naming an empty caption.
+struct CaptionStates {
+  TextCondition unique;  // each distinct caption once: context [U, L, 384] float32 on the CPU, mask [U, L]
+  torch::Tensor row;     // [N] int64: the row of `unique` that captions[n] is
+};
+CaptionStates encode_captions_cached(MiniLMTextEncoder& encoder, const std::vector<std::string>& captions);
 
 }  // namespace haar

@@ -88,7 +88,9 @@ class ConditionSource {
     if (m.text == TextSource::Precomputed) {
       fixed_ = PrecomputedEmbeddings(m.embeddings).lookup(captions.text);
     } else if (m.text == TextSource::MiniLM) {
-      fixed_ = encode_captions_cached(*minilm, captions.text);
+      CaptionStates states = encode_captions_cached(*minilm, captions.text);
+      fixed_ = states.unique;
+      minilm_row_ = states.row;
     } else {
       const WordPieceTokenizer tok(vocab);
       tokens_ = tok.batch(captions.text, m.transformer.max_length);
@@ -103,7 +105,13 @@ class ConditionSource {
     if (fixed_.context.defined()) fixed_ = fixed_.to(device);
   }
   TextCondition rows(HaarDiffusionImpl& net, const torch::Tensor& index) const {
-    if (source_ == TextSource::MiniLM) return net.project_text(select_rows(fixed_, index.to(device_)));
+    if (source_ == TextSource::MiniLM) {
+      TextCondition c = select_rows(fixed_, minilm_row_.index_select(0, index.cpu()).to(device_));
+      const std::int64_t L = c.mask.any(0).nonzero().max().item<std::int64_t>() + 1;  // trim shared padding
+      c.context = c.context.slice(1, 0, L);
+      c.mask = c.mask.slice(1, 0, L);
+      return net.project_text(c);
+    }
     if (source_ != TextSource::Transformer) return select_rows(fixed_, index.to(device_));
     torch::Tensor ids = tokens_.ids.index_select(0, index), mask = tokens_.mask.index_select(0, index);
     const std::int64_t L = mask.any(0).nonzero().max().item<std::int64_t>() + 1;  // trim shared padding
@@ -115,6 +123,7 @@ class ConditionSource {
   torch::Device device_;
   TokenBatch tokens_;
   TextCondition fixed_;
+  torch::Tensor minilm_row_;  // minilm: caption n's row of fixed_ (each distinct caption encoded once)
 };
 
 // In-scalp latents [M, C] of at most 128 hairstyles: what the latent normalisation is measured on.
