@@ -18,11 +18,12 @@ int main(int argc, char** argv) {
   CLI::App app{"haar_eval: evaluate a diffusion model against held-out hairstyles (report.json + report.md with plots)"};
   CommonOptions common;
   add_common_options(app, common);
-  std::string model_dir = (data_dir() / "models" / "default").string(), data, prompts_file, out = "out/eval", sampler = "euler_a";
+  std::string model_dir = (data_dir() / "models" / "default").string(), data, out = "out/eval", sampler = "euler_a";
+  std::vector<std::string> prompt_files;
   EvalOptions o;
   app.add_option("--model", model_dir, "Model directory")->capture_default_str();
   app.add_option("--data", data, "Dataset (.h5) whose val split is the reference set")->required();
-  app.add_option("--prompts", prompts_file, "Extra prompts to score (one per line)");
+  app.add_option("--prompts", prompt_files, "Extra prompts to score (one per line); several files are also scored each on its own");
   app.add_option("-o,--out", out, "Report directory")->capture_default_str();
   app.add_option("--reference", o.reference, "Held-out hairstyles compared (= generated samples)")
       ->capture_default_str()
@@ -49,7 +50,11 @@ int main(int argc, char** argv) {
     keep_freed_memory();
     o.sampling.sampler.sampler = sampler_from_string(sampler);
     o.sampling.seed = common.seed;
-    if (!prompts_file.empty()) o.user_prompts = read_prompt_file(prompts_file);
+    for (const std::string& file : prompt_files)
+      for (std::string& p : read_prompt_file(file)) {
+        o.user_prompts.push_back(std::move(p));
+        o.user_prompt_sets.push_back(std::filesystem::path(file).filename().string());
+      }
     Dataset dataset(data);
     dataset.set_synth_source(make_synth_source(data));
     const torch::Device device(select_device(common.device));

@@ -674,7 +674,8 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
   haar::EvalOptions o;
   o.prompts = 2;
   o.per_prompt = 2;
-  o.user_prompts = {"short curly hair"};
+  o.user_prompts = {"short curly hair", "long hair"};
+  o.user_prompt_sets = {"simple.txt", "free.txt"};
   o.dense_strands = 1000;
   o.sampling.steps = 3;
   const haar::EvalSummary s = haar::run_evaluation(model, d, o, t.dir / "report");
@@ -682,7 +683,11 @@ TEST_CASE("haar_eval's report on a tiny model", "[diffusion][eval]") {
   const auto j = nlohmann::json::parse(haar::testing::read_text(t.dir / "report" / "report.json"));
   CHECK(j["distribution"]["latent"]["generated"].get<int>() == 2);
   CHECK(j["distribution"]["latent"]["reference"].get<int>() == 2);
-  CHECK(j["faithfulness"]["samples"].size() == 6);  // (2 held-out + 1 user prompt) × 2
+  CHECK(j["faithfulness"]["samples"].size() == 8);  // (2 held-out + 2 user prompts) × 2
+  // Each prompt set scored on its own: one names texture, the other does not.
+  CHECK(j["faithfulness"]["user_prompt_sets"]["simple.txt"]["counts"]["texture"] == 2);
+  CHECK(j["faithfulness"]["user_prompt_sets"]["free.txt"]["counts"]["texture"] == 0);
+  CHECK(j["faithfulness"]["user_prompt_sets"]["free.txt"]["counts"]["length"] == 2);
   // The ceiling scores each held-out phrasing once, on the reference it describes.
   const auto& heldout = j["faithfulness"]["heldout_phrasings"]["counts"];
   for (const char* side : {"stored", "decoded"}) {

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -87,11 +88,12 @@ bool allowed(std::uint32_t mask, E v) {
 }
 
 struct Tally {
-  int length = 0, length_hits = 0, length_near = 0, length_median_hits = 0, texture = 0, texture_hits = 0, bangs = 0, bangs_hits = 0;
+  int samples = 0, length = 0, length_hits = 0, length_near = 0, length_median_hits = 0, texture = 0, texture_hits = 0, bangs = 0, bangs_hits = 0;
   // Per length-scored hairstyle whose class is read from strand ends: median − 10th-percentile end height.
   std::vector<float> tip_spreads;
   void add(const CaptionAttributes& said, const AttributeMeasurement& m) {
     const HairAttributes& got = m.attributes;
+    ++samples;
     if (said.length) {
       ++length;
       length_hits += allowed(said.length, got.length);
@@ -240,6 +242,9 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
 
   // Faithfulness on held-out phrasings (and user prompts).
   Tally heldout, user;
+  std::map<std::string, Tally> user_sets;
+  if (!o.user_prompt_sets.empty() && o.user_prompt_sets.size() != o.user_prompts.size())
+    throw ShapeError("run_evaluation: user_prompt_sets must name a set for each user prompt");
   std::vector<std::string> fp;
   std::vector<CaptionAttributes> said;
   std::vector<std::size_t> described;  // the reference each held-out phrasing describes
@@ -282,6 +287,7 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
       const AttributeMeasurement m = measure_hair(decode(zf[static_cast<std::int64_t>(i)], 1000000 + i).dense, head, landmarks);
       const HairAttributes& got = m.attributes;
       (owner[i] < n_heldout ? heldout : user).add(said[owner[i]], m);
+      if (owner[i] >= n_heldout && !o.user_prompt_sets.empty()) user_sets[o.user_prompt_sets[owner[i] - n_heldout]].add(said[owner[i]], m);
       length_confusion.add(said[owner[i]].length, got.length);
       texture_confusion.add(said[owner[i]].texture, got.texture);
       bangs_confusion.add(said[owner[i]].bangs, got.bangs);
@@ -360,9 +366,12 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
                    {"seed", o.sampling.seed},
                    {"candidates", o.candidates}};
   j["distribution"] = {{"latent", dist_json(latent)}, {"strands", dist_json(strands)}, {"memorisation_flag", sum.memorisation_flag}};
+  nlohmann::json sets_json = nlohmann::json::object();
+  for (const auto& [name, t] : user_sets) sets_json[name] = t.json();
   j["faithfulness"] = {{"heldout_phrasings", hj},
                        {"heldout_ceiling", {{"stored", ceiling_stored.json()}, {"decoded", ceiling_decoded.json()}}},
                        {"user_prompts", user.json()},
+                       {"user_prompt_sets", sets_json},
                        {"confusion", {{"length", length_confusion.json()}, {"texture", texture_confusion.json()}, {"bangs", bangs_confusion.json()}}},
                        {"prompts", n_heldout},
                        {"per_prompt", o.per_prompt},
@@ -404,6 +413,15 @@ EvalSummary run_evaluation(DiffusionModel& model, const Dataset& dataset, const 
   if (!o.user_prompts.empty())
     s << "User prompts: length " << pct(user.json()["length_exact"].get<double>()) << ", texture " << pct(user.json()["texture"].get<double>())
       << ", bangs " << pct(user.json()["bangs"].get<double>()) << ".\n\n";
+  if (user_sets.size() > 1) {
+    s << "| user prompts | length (exact) | length (within one) | texture | bangs |\n| --- | --- | --- | --- | --- |\n";
+    for (const auto& [name, t] : user_sets) {
+      const nlohmann::json tj = t.json();
+      s << fmt::format("| {} ({} samples) | {} | {} | {} | {} |\n", name, t.samples, pct(tj["length_exact"].get<double>()),
+                       pct(tj["length_within_one"].get<double>()), pct(tj["texture"].get<double>()), pct(tj["bangs"].get<double>()));
+    }
+    s << "\n";
+  }
   if (!rows.empty())
     s << "Asked against measured, over every scored prompt (held-out and user) that names one value:\n\n"
       << length_confusion.markdown("length") << "\n"

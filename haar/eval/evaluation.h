@@ -26,6 +26,9 @@ struct EvalOptions {
   int prompts = 32;              // held-out-phrasing prompts for faithfulness
   int per_prompt = 4;            // samples per prompt
   std::vector<std::string> user_prompts;
+  // The set each user prompt belongs to (a prompt file's name), parallel to user_prompts; each set is
+  // also scored on its own (report.json's faithfulness.user_prompt_sets). Empty = one set.
+  std::vector<std::string> user_prompt_sets;
   std::int64_t dense_strands = 10000;  // strands per generated hairstyle for measurement
   GenerateOptions sampling;      // steps, cfg, sampler, seed, batch
   int candidates = 1;            // best-of-N per sample (best_of.h); 1 = the model alone
