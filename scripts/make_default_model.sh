@@ -6,8 +6,7 @@
 #   4. + a 512-wide per-texel MLP, 2,000 steps                  configs/diffusion/cpu_texel.yaml   ~62 min
 #   5. + the pooled prompt into that MLP, 1,500 steps           configs/diffusion/cpu_texture.yaml ~54 min
 #   6. + a rank-16 prior mean with its own text encoder, alone   configs/diffusion/cpu_prior_own.yaml ~14 min
-#   7. onto the pretrained all-MiniLM-L6-v2, all trained together configs/diffusion/cpu_minilm.yaml  ~80 min
-#   8. copy the model directory, set its prior guidance, and evaluate it   haar_eval → docs/eval/
+#   7. copy the model directory, set its prior guidance, and evaluate it   haar_eval → docs/eval/
 # Each step resumes or skips what is already there. Times are for a 2-core CPU.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,11 +19,10 @@ scripts/train_diffusion_cpu.sh --steps 10000
 HAAR_CONFIG=configs/diffusion/cpu_texel.yaml HAAR_RUN=runs/diffusion_texel scripts/train_diffusion_cpu.sh
 HAAR_CONFIG=configs/diffusion/cpu_texture.yaml HAAR_RUN=runs/diffusion_texel_text scripts/train_diffusion_cpu.sh
 HAAR_CONFIG=configs/diffusion/cpu_prior_own.yaml HAAR_RUN=runs/prior_own scripts/train_diffusion_cpu.sh
-HAAR_CONFIG=configs/diffusion/cpu_minilm.yaml HAAR_RUN=runs/minilm scripts/train_diffusion_cpu.sh
-rm -f data/models/default/vocab.txt  # the transformer-era default's; README.md stays
-cp runs/minilm/model/* data/models/default/
+mkdir -p data/models/default
+cp runs/prior_own/model/* data/models/default/
 # The prior's guidance, measured in docs/eval/report.md ("A prior mean with its own text encoder").
 printf '  prior_cfg_scale: %s\n  prior_sigma_min: %s\n' "$PRIOR_CFG" "$PRIOR_SIGMA_MIN" >> data/models/default/model.yaml
-cat data/prompts/eval_simple.txt data/prompts/eval_freeform.txt > out/eval_prompts.txt
-build/haar_eval --model data/models/default --data out/data/synth_train.h5 --prompts out/eval_prompts.txt -o docs/eval
+build/haar_eval --model data/models/default --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt \
+  --prompts data/prompts/eval_freeform.txt -o docs/eval
 echo "default model: data/models/default  ·  report: docs/eval/report.md"

@@ -38,7 +38,6 @@ cp "$OUT/edit/edit.json" docs/eval/edit.json
 cp "$OUT/edit_noft/edit.json" docs/eval/edit_no_finetune.json
 cp "$OUT/edit_noise/edit.json" docs/eval/edit_from_noise.json
 
-cat data/prompts/eval_simple.txt data/prompts/eval_freeform.txt > out/eval_prompts.txt
-build/haar_eval --model "$M" --data out/data/synth_train.h5 --prompts out/eval_prompts.txt -o docs/eval
+build/haar_eval --model "$M" --data out/data/synth_train.h5 --prompts data/prompts/eval_simple.txt --prompts data/prompts/eval_freeform.txt -o docs/eval
 build/bench_pipeline --model "$M" --json docs/benchmarks.json --md out/bench/pipeline.md
 build/bench_unet | tee out/bench/unet.txt

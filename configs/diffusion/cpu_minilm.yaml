@@ -1,9 +1,9 @@
-# The shipped default (scripts/make_default_model.sh, stage 7; docs/eval/report.md, "A pretrained text encoder"):
-# stage 6 moved onto the frozen pretrained all-MiniLM-L6-v2. Its 384-d token states reach the U-Net's
+# The shipped default moved onto the frozen pretrained all-MiniLM-L6-v2 (docs/eval/report.md, "A pretrained
+# text encoder"; not the default yet: after these steps it follows free-form texture worse). Its 384-d token states reach the U-Net's
 # 128-d cross-attention through a trained Linear (`context_proj`); the U-Net, its per-texel MLP and the prior
 # mean (which now pools the same encoder's tokens) are warm-started and trained together. The captions are
-# encoded once (cached in ~/.cache/haar/text-embeddings), so a step costs what it did. 2,400 steps, about
-# 80 min on 2 cores. Every key: docs/config.md#diffusion
+# encoded once (cached in ~/.cache/haar/text-embeddings), so a step costs what it did. 2,033 steps, about
+# 66 min on 2 cores. Every key: docs/config.md#diffusion
 #   build/train_diffusion --config configs/diffusion/cpu_minilm.yaml --out runs/minilm
 data:
   dataset: out/data/synth_train.h5    # latents from out/data/synth_train.latents.h5 (haar_data encode)
@@ -49,7 +49,7 @@ model:
     scale: 0.0                        # 0 = measured: σ_data / std of the training latents
     whiten_floor: 1.0e-4              # whiten: eigenvalue floor relative to the largest
 train:
-  steps: 2400
+  steps: 2033                         # where the shipped run stopped (interrupted at 2,032 and resumed; exact)
   grad_accumulation: 1
   lr: 3.0e-4
   beta1: 0.95
