@@ -81,5 +81,5 @@ head:
   obj: ""
   scalp_resolution: 64
   cache_dir: ""
-init_from: runs/prior_own/model     # stage 6, the transformer-conditioned default
+init_from: data/models/default      # the shipped model (stage 6 of scripts/make_default_model.sh)
 objective: denoise
