@@ -129,18 +129,19 @@ MiniLMTextEncoder& MiniLMTextEncoder::operator=(MiniLMTextEncoder&&) noexcept = 
 
 TextCondition MiniLMTextEncoder::encode(const std::vector<std::string>& prompts) {
   if (prompts.empty()) throw ShapeError("MiniLMTextEncoder::encode: no prompts");
-  for (std::size_t i = 0; i < prompts.size(); ++i)
-    if (tokenizer_->encode(prompts[i]).size() <= 2)
-      throw ConfigError((prompts.size() > 1 ? "prompt " + std::to_string(i + 1) + ": " : std::string()) +
-                        "empty prompt (nothing but spaces or invisible characters); describe the hairstyle, e.g. \"long wavy hair\"");
   const TokenBatch batch = tokenizer_->batch(prompts, kMaxLength);
+  // A prompt of nothing but spaces or invisible characters is [CLS] [SEP] alone.
+  const torch::Tensor blank = (batch.mask.sum(1) <= 2).nonzero();
+  if (blank.numel() > 0)
+    throw ConfigError((prompts.size() > 1 ? "prompt " + std::to_string(blank[0][0].item<std::int64_t>() + 1) + ": " : std::string()) +
+                      "empty prompt (nothing but spaces or invisible characters); describe the hairstyle, e.g. \"long wavy hair\"");
   const torch::Tensor ids = batch.ids.to(device_), mask = batch.mask.to(device_);
   torch::Tensor states;
   {
     torch::InferenceMode guard;
     states = model_(ids, mask).masked_fill(~mask.unsqueeze(-1), 0.0f);
   }
-  return TextCondition{states.clone(), mask.clone()};
+  return TextCondition{states.clone(), mask};  // the clone leaves inference mode; the mask was made outside it
 }
 
 CaptionStates encode_captions_cached(MiniLMTextEncoder& encoder, const std::vector<std::string>& captions) {
